@@ -2,7 +2,7 @@
 name: fused
 threshold: 0.95        # posterior T above which an object is dynamic, in (0, 1)
 prior: 0.5             # P(M=1) of a candidate object
-persistent_prior: 0.8  # P(M=1) of an object at least half inside the previous frame's dynamic mask
+stay: 0.9              # P(a moving object still moves in the next frame): the temporal filter
 flow_sharpness: 3.0    # Beta shape a of the flow cue's likelihood
 depth_sharpness: 3.0   # Beta shape a of the depth cue's likelihood
 flow_static_sharpness: 6.0    # Beta shape b of the flow cue's likelihood on static objects
@@ -16,5 +16,6 @@ max_samples: 1500      # candidate pixels K-means sees (subsampled)
 min_object_frac: 0.002 # objects smaller than this fraction of the image are dropped
 segment_overlap: 0.5   # snap to depth segments the mask covers at least this much (0 = off)
 halo_px: 4             # without dense depth: shrink the mask by this many px (the flow's halo)
+texture_percentile: 50 # flow evidence weighs fully at this percentile of the frame's texture, less below (null = off)
 flow: {}               # options of the flow cue (conf/mask/flow.yaml keys)
 depth: {}              # options of the depth cue (conf/mask/depth.yaml keys)

@@ -27,7 +27,13 @@ class MaskInputs:
     T_c1_c0: 4x4 pose estimate behind ego_flow (frame-0 camera -> frame-1 camera), or None;
     K: 3x3 camera matrix at the processing resolution, or None;
     previous_mask: HxW bool, the previous frame's dynamic mask carried into frame t-1's pixels, or None (objects
-        persist: a strategy may use it as a temporal prior).
+        persist: a strategy may use it as a temporal prior);
+    depth0_from_map: True when depth0 is the tracker's own reconstruction of the static scene (monocular map
+        depth: triangulated points and the Gaussian map's render), not an observation of frame t-1. Such a depth
+        is good for the ego flow but shows the background where a mover stands, so it must not be used to
+        outline or separate moving objects;
+    previous_probability: HxW float32, the previous frame's P(dynamic) (its `MaskResult.probability`) carried
+        into frame t-1's pixels, 0 where it had no candidate, or None (a recursive strategy's prior).
     """
 
     rgb0: np.ndarray
@@ -41,17 +47,29 @@ class MaskInputs:
     T_c1_c0: np.ndarray | None = None
     K: np.ndarray | None = None
     previous_mask: np.ndarray | None = None
+    depth0_from_map: bool = False
+    previous_probability: np.ndarray | None = None
 
 
 @dataclass
 class MaskResult:
     """mask: HxW bool, True = dynamic; probability: HxW float32 P(dynamic) or None; flow_mask / depth_mask: the
-    single-cue masks behind it (HxW bool) or None when that cue was not computed."""
+    single-cue masks behind it (HxW bool) or None when that cue was not computed; pose_exclude: HxW bool pixels
+    the pose update must not rely on, a superset of `mask`, or None for `mask` itself. The two differ when a
+    strategy makes a cautious segmentation (a pixel is called dynamic only when that is near certain, as the
+    paper's T = 0.95) but knows of pixels that are not safely static either: a mover taken for static drags
+    the pose along with it, while a static pixel left out of the pose costs almost nothing."""
 
     mask: np.ndarray
     probability: np.ndarray | None = None
     flow_mask: np.ndarray | None = None
     depth_mask: np.ndarray | None = None
+    pose_exclude: np.ndarray | None = None
+
+    @property
+    def unsafe_for_pose(self) -> np.ndarray:
+        """HxW bool: `pose_exclude` when given, else `mask`."""
+        return self.mask if self.pose_exclude is None else self.pose_exclude
 
 
 class MaskStrategy(ABC):

@@ -7,8 +7,8 @@
 2. Objects. K-means over C with per-pixel features (u/W, v/H, inverse depth scaled to [0, 1] when depth is known,
    log residual / its spread), each weighted; k in 1..`max_objects` is chosen by the silhouette score on a
    subsample unless `objects` fixes it (k = 1 when no split reaches a silhouette of 0.5).
-3. Posterior per object o: the evidence is the fraction f_o of its pixels that F_m marks and d_o that D_m
-   marks. Likelihood models (why: a moving object has most of its pixels flagged by a cue that sees its motion,
+3. Posterior per object o: the evidence is the fraction f_o of its pixels that F_m marks (each pixel weighted
+   by its texture, since flow in a plain area is interpolated and tells nothing) and d_o that D_m marks. Likelihood models (why: a moving object has most of its pixels flagged by a cue that sees its motion,
    a false candidate blob few; neighbouring pixels are strongly correlated, so a per-pixel Bernoulli product
    would be absurdly over-confident, a density on the *fraction* is not; and each cue is blind to one kind of
    motion - depth consistency to motion across the view, the flow residual to motion along the viewing ray -
@@ -17,18 +17,37 @@
                                                                      parts; the depth cue is near-exact there)
        P(f | M=1) = (1 - rho) Beta(f; a, 1) + rho Beta(f; 1, b)      (rho = the cue's miss rate)
    likewise for d with its own a, b and rho; a cue that could not be computed has likelihood ratio 1. Prior
-   P(M=1) = `prior` (candidate blobs are a biased sample, 0.5 by default), raised to `persistent_prior` for an
-   object mostly inside the previous frame's dynamic mask (objects persist; a slow mover whose evidence dips
-   for a frame is not dropped). Then with the likelihood ratio
-   L(f) = (1 - rho) a f^(a-1) / (b (1-f)^(b-1)) + rho (f clipped to [0.01, 0.99]):
-       P(M=1 | D_m, F_m) = L_F L_D p / (L_F L_D p + (1 - p)).
+   P(M=1) = `prior` (candidate blobs are a biased sample, 0.5 by default) for an object seen for the first time.
+   Objects persist, so the posterior is filtered over time (the prediction step of a two-state hidden Markov
+   model): an object at least half of whose pixels were candidates in the previous frame takes as its prior
+       P(M_t=1) = s p + p0 (1 - p),   p = the previous frame's posterior averaged over those pixels,
+   with s = `stay` the probability that a moving object is still moving one frame later and p0 = `prior`. The
+   transitions are asymmetric on purpose: a moving object is a physical thing that keeps moving, while a static
+   candidate blob is flow noise with no identity to keep, so being judged static carries no memory (a
+   symmetric model locks a mover out for good once a few weak frames - e.g. the two-view initialisation,
+   before any pose - have pushed its prior down). Evidence then accumulates: a slow mover whose every frame is
+   only mildly convincing (the pushed box: about half its pixels above the flow threshold) crosses T after a
+   few frames instead of flickering in and out. Without a previous posterior (the previous frame's strategy
+   gave none) an object mostly inside the previous dynamic mask takes p = 1. Then with the likelihood ratio
+   L(f) = (1 - rho) a f^(a-1) / (b (1-f)^(b-1)) + rho (f clipped to [0.01, 0.99]) and the prior pi:
+       P(M=1 | D_m, F_m) = L_F L_D pi / (L_F L_D pi + (1 - pi)).
    An object is dynamic when the posterior exceeds T = `threshold` (0.95).
 4. The mask is the union of the dynamic objects' candidate pixels, closed and with holes filled. With a dense
-   depth (sensor or network; not the sparse map depth) each object is then snapped to the depth segments of
+   observed depth (sensor or network; not the monocular map depth, which renders the static scene and so
+   shows the background where a mover stands: `MaskInputs.depth0_from_map`) each object is then snapped to the depth segments of
    frame t-1 (`depth_mask.depth_segments`): dense flow bleeds an object's motion onto the background around it,
    and that halo lies on a background segment of which the object covers only a sliver, so pixels whose
-   segment overlaps the union by less than `segment_overlap` are dropped. Without a dense depth (monocular map
+   segment overlaps the union by less than `segment_overlap` are dropped. Without one (monocular map
    depth) the mask is shrunk by `halo_px` instead, about the width of that halo.
+5. What the pose may use. T = 0.95 makes the mask cautious: an object is called dynamic only when that is near
+   certain. The pose needs the opposite guarantee, pixels that are surely static, because a mover taken for
+   static drags the pose along with it (and the map points seeded on it keep doing so) while a static pixel
+   left out costs almost nothing. So `MaskResult.pose_exclude` is the mask united with every pixel the flow cue
+   flags on its own, whatever its object's verdict, and - when the flow cue is the only one (no observed depth,
+   so no D_m) - every candidate object more likely moving than not (posterior > 0.5). With two cues the
+   posteriors are sharp (near 0 or 1) and that last rule only takes static pixels from the pose: measured, it
+   doubled the RGB-D error on the two-sphere box room; with the flow cue alone the objects between 0.5 and T
+   are mostly slow movers, and leaving them out lowered the monocular synthetic ATE (results/README.md).
 """
 
 from __future__ import annotations
@@ -113,8 +132,8 @@ class FusedMask(MaskStrategy):
     """Bayesian fusion of the flow and depth masks per K-means object (the paper's Dynamic Mask Fusion).
 
     threshold: posterior T above which an object is dynamic, in (0, 1) (the paper: 0.95);
-    prior: P(M=1) of a candidate object, in (0, 1); persistent_prior: P(M=1) of an object at least half inside
-    the previous frame's dynamic mask, in (0, 1);
+    prior: P(M=1) of a candidate object seen for the first time, in (0, 1); stay: probability that an object
+    is still moving in the next frame, in [0.5, 1) (the temporal filter, step 3);
     flow_sharpness, depth_sharpness: Beta shape a of each cue's likelihood under M=1 (larger = sharper);
     flow_static_sharpness, depth_static_sharpness: Beta shape b of each cue's likelihood under M=0;
     flow_miss, depth_miss: each cue's miss rate rho, in [0, 1): how often it sees nothing of a moving object;
@@ -124,24 +143,27 @@ class FusedMask(MaskStrategy):
     min_object_frac: objects smaller than this fraction of the image are dropped;
     segment_overlap: snap to depth segments covered at least this much by the mask (0 = no snapping);
     halo_px: without a dense depth to snap to, shrink the mask by this many pixels instead (the flow's halo);
+    texture_percentile: a pixel's flow evidence weighs fully when its texture (structure-tensor minimum
+    eigenvalue) reaches this percentile of the frame's, proportionally less below (null = all pixels weigh 1);
     flow: options of the flow cue (as conf/mask/flow.yaml); depth: options of the depth cue (conf/mask/depth.yaml).
     """
 
-    def __init__(self, threshold: float = 0.95, prior: float = 0.5, persistent_prior: float = 0.8,
+    def __init__(self, threshold: float = 0.95, prior: float = 0.5, stay: float = 0.9,
                  flow_sharpness: float = 3.0,
                  depth_sharpness: float = 3.0, flow_static_sharpness: float = 6.0,
                  depth_static_sharpness: float = 12.0, flow_miss: float = 0.2, depth_miss: float = 0.6, soft_factor: float = 0.6, objects: int | None = None,
                  max_objects: int = 4, max_samples: int = 1500, min_object_frac: float = 0.002,
-                 segment_overlap: float = 0.5, halo_px: int = 4, flow: dict | None = None, depth: dict | None = None) -> None:
+                 segment_overlap: float = 0.5, halo_px: int = 4, texture_percentile: float | None = 50.0,
+                 flow: dict | None = None, depth: dict | None = None) -> None:
         if not 0.0 < threshold < 1.0:
             raise ConfigError(f"mask.threshold={threshold} must be in (0, 1) (the paper uses 0.95)")
-        if not (0.0 < prior < 1.0 and 0.0 < persistent_prior < 1.0):
-            raise ConfigError(f"mask.prior={prior} and mask.persistent_prior={persistent_prior} must be in (0, 1)")
+        if not (0.0 < prior < 1.0 and 0.5 <= stay < 1.0):
+            raise ConfigError(f"mask.prior={prior} must be in (0, 1) and mask.stay={stay} in [0.5, 1)")
         if objects is not None and objects < 1:
             raise ConfigError(f"mask.objects={objects} must be >= 1, or null to choose it from the data")
         if max_objects < 1 or not 0 < soft_factor <= 1:
             raise ConfigError(f"mask.max_objects={max_objects} must be >= 1 and mask.soft_factor={soft_factor} in (0, 1]")
-        self.threshold, self.prior, self.persistent_prior = threshold, prior, persistent_prior
+        self.threshold, self.prior, self.stay = threshold, prior, stay
         if not (0 <= flow_miss < 1 and 0 <= depth_miss < 1):
             raise ConfigError(f"mask.flow_miss={flow_miss} and mask.depth_miss={depth_miss} must be in [0, 1)")
         self.flow_sharpness, self.depth_sharpness = flow_sharpness, depth_sharpness
@@ -154,6 +176,10 @@ class FusedMask(MaskStrategy):
         if not 0 <= segment_overlap < 1:
             raise ConfigError(f"mask.segment_overlap={segment_overlap} must be in [0, 1) (0 = no snapping)")
         self.segment_overlap, self.halo_px = segment_overlap, halo_px
+        if texture_percentile is not None and not 0 < texture_percentile <= 100:
+            raise ConfigError(f"mask.texture_percentile={texture_percentile} must be in (0, 100], or null for no "
+                              "texture weighting")
+        self.texture_percentile = texture_percentile
         self.flow_cue = FlowMask(**(flow or {}))
         self.depth_cue = DepthMask(**(depth or {}))
         self._rng = np.random.default_rng(0)
@@ -178,8 +204,9 @@ class FusedMask(MaskStrategy):
         empty = np.zeros((h, w), dtype=bool)
         rt = self.flow_cue.residual_and_threshold(inputs)
         segments = None
-        if inputs.depth0 is not None and (inputs.depth0 > 0).mean() >= 0.5:
-            segments = depth_segments(inputs.depth0, self.depth_cue.edge_rel)
+        observed_depth = None if inputs.depth0_from_map else inputs.depth0
+        if observed_depth is not None and (observed_depth > 0).mean() >= 0.5:
+            segments = depth_segments(observed_depth, self.depth_cue.edge_rel)
         depth_result = self.depth_cue(inputs, segments)
         depth_mask = depth_result.depth_mask
         if rt is None:
@@ -196,22 +223,24 @@ class FusedMask(MaskStrategy):
         min_object_px = self.min_object_frac * h * w / 4
         if len(rows) < max(10, min_object_px):
             return MaskResult(mask=empty, probability=np.zeros((h, w), np.float32), flow_mask=flow_mask,
-                              depth_mask=depth_mask)
-        depth_sub = inputs.depth0[sub] if inputs.depth0 is not None else None
+                              depth_mask=depth_mask, pose_exclude=flow_mask)
+        depth_sub = observed_depth[sub] if observed_depth is not None else None
         features = self._features(rows, cols, depth_sub, residual[sub], threshold[sub], h // 2, w // 2)
         pick = self._rng.choice(len(rows), min(self.max_samples, len(rows)), replace=False)
         k = self.choose_k(features[pick])
         _, centres = kmeans(features[pick], k)
         labels = (((features[:, None, :] - centres[None, :, :]) ** 2).sum(-1)).argmin(axis=1)
         n = np.bincount(labels, minlength=k).astype(np.float64)
-        f_frac = np.bincount(labels, weights=flow_mask[sub][rows, cols], minlength=k) / np.maximum(n, 1)
+        # the flow cue's evidence is weighed by texture: in a plain area the flow is interpolated from the
+        # edges around it and its residual says nothing either way (a pushed box's plain faces would otherwise
+        # dilute the box's fraction of flagged pixels below any threshold)
+        weight = self._texture_weight(inputs.rgb0)[sub][rows, cols]
+        f_frac = (np.bincount(labels, weights=weight * flow_mask[sub][rows, cols], minlength=k)
+                  / np.maximum(np.bincount(labels, weights=weight, minlength=k), 1e-9))
         d_frac = None
         if depth_mask is not None:
             d_frac = np.bincount(labels, weights=depth_mask[sub][rows, cols], minlength=k) / np.maximum(n, 1)
-        prior = np.full(k, self.prior)
-        if inputs.previous_mask is not None:
-            inside = np.bincount(labels, weights=inputs.previous_mask[sub][rows, cols], minlength=k)
-            prior[inside >= 0.5 * n] = self.persistent_prior
+        prior = self._temporal_prior(inputs, labels, rows, cols, n, sub)
         posterior = object_posterior(f_frac, d_frac, prior, self.flow_sharpness, self.depth_sharpness,
                                      self.flow_miss, self.depth_miss, self.flow_static_sharpness,
                                      self.depth_static_sharpness)
@@ -229,8 +258,41 @@ class FusedMask(MaskStrategy):
         elif self.halo_px > 0 and mask.any():
             kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * self.halo_px + 1, 2 * self.halo_px + 1))
             mask = cv2.erode(mask.astype(np.uint8), kernel).astype(bool)
+        # for the pose, the cautious T = 0.95 verdict is not enough (MaskResult.pose_exclude, step 5)
+        exclude = mask | flow_mask
+        if depth_mask is None:
+            exclude |= (probability > 0.5) & candidates
         return MaskResult(mask=mask, probability=probability.astype(np.float32), flow_mask=flow_mask,
-                          depth_mask=depth_mask)
+                          depth_mask=depth_mask, pose_exclude=exclude)
+
+    def _texture_weight(self, rgb: np.ndarray) -> np.ndarray:
+        """HxW float weight in [0.05, 1] of each pixel's flow evidence: the smaller eigenvalue of the local
+        structure tensor (how well flow is determined there) relative to its `texture_percentile` over the frame;
+        all ones when `texture_percentile` is null."""
+        if self.texture_percentile is None:
+            return np.ones(rgb.shape[:2], np.float32)
+        strength = cv2.cornerMinEigenVal(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), 5, 3)
+        reference = max(float(np.percentile(strength[::4, ::4], self.texture_percentile)), 1e-9)
+        return np.clip(strength / reference, 0.05, 1.0)
+
+    def _temporal_prior(self, inputs: MaskInputs, labels: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                        n: np.ndarray, sub) -> np.ndarray:
+        """(k,) P(M=1) of each object before this frame's evidence: the HMM prediction of step 3."""
+        k = len(n)
+        prior = np.full(k, self.prior)
+        if inputs.previous_probability is not None:
+            previous = inputs.previous_probability[sub][rows, cols]
+            seen = previous > 0
+        elif inputs.previous_mask is not None:
+            seen = inputs.previous_mask[sub][rows, cols]
+            previous = seen.astype(np.float64)
+        else:
+            return prior
+        support = np.bincount(labels, weights=seen, minlength=k)
+        p = np.bincount(labels, weights=previous * seen, minlength=k) / np.maximum(support, 1)
+        tracked = support >= 0.5 * n
+        prior[tracked] = self.stay * p[tracked] + self.prior * (1.0 - p[tracked])
+        return np.clip(prior, 1e-3, 1.0 - 1e-3)
 
     def _snap_to_segments(self, mask: np.ndarray, segments: tuple[int, np.ndarray]) -> np.ndarray:
         """Drop mask pixels on depth segments (of a dense depth) the mask covers less than `segment_overlap` of

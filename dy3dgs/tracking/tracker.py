@@ -68,20 +68,35 @@ class _Previous:
     depth: np.ndarray | None
     T_wc: np.ndarray
     dynamic: np.ndarray | None = None  # dynamic mask in this frame's pixels (processing resolution)
+    depth_from_map: bool = False  # depth is the map's reconstruction (static scene only), not an observation
+    probability: np.ndarray | None = None  # the mask strategy's P(dynamic) carried into this frame's pixels
+    unsafe: np.ndarray | None = None  # pixels the pose must not rely on (MaskResult.unsafe_for_pose), this frame's
+
+    @property
+    def avoid(self) -> np.ndarray | None:
+        """Pixels of this frame that tracking avoids: `unsafe` when known, else the dynamic mask."""
+        return self.unsafe if self.unsafe is not None else self.dynamic
 
 
 def warp_mask_forward(mask0: np.ndarray, flow: np.ndarray, close_px: int = 5) -> np.ndarray:
     """Carry an HxW bool mask of frame t-1 into frame t along the HxWx2 flow (forward splat, then closing)."""
-    h, w = mask0.shape
-    rows, cols = np.nonzero(mask0)
-    out = np.zeros((h, w), dtype=np.uint8)
+    return warp_map_forward(mask0.astype(np.float32), flow, close_px) > 0.5
+
+
+def warp_map_forward(values0: np.ndarray, flow: np.ndarray, close_px: int = 5) -> np.ndarray:
+    """Carry an HxW float map of frame t-1 (0 = nothing there) into frame t along the HxWx2 flow: each non-zero
+    pixel is splatted to its nearest target pixel (the largest value wins where several land), then a grey
+    closing fills the holes a stretching motion leaves. -> HxW float32."""
+    h, w = values0.shape
+    rows, cols = np.nonzero(values0)
+    out = np.zeros((h, w), dtype=np.float32)
     if len(rows):
         u = np.rint(cols + flow[rows, cols, 0]).astype(np.int64)
         v = np.rint(rows + flow[rows, cols, 1]).astype(np.int64)
         inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-        out[v[inside], u[inside]] = 1
+        np.maximum.at(out, (v[inside], u[inside]), values0[rows[inside], cols[inside]].astype(np.float32))
         out = cv2.morphologyEx(out, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px)))
-    return out.astype(bool)
+    return out
 
 
 class Tracker:
@@ -198,7 +213,8 @@ class Tracker:
             # no depth for frame t-1 (monocular start, or a sensor dropout): fall back to the map's points
             fallback = self._map_depth(prev.T_wc, self.proc)
             if self._usable_depth(fallback):
-                self._prev = prev = _Previous(prev.index, prev.rgb, fallback, prev.T_wc, prev.dynamic)
+                self._prev = prev = _Previous(prev.index, prev.rgb, fallback, prev.T_wc, prev.dynamic, True,
+                                              prev.probability, prev.unsafe)
             elif self._map_only or self._reference is not None:
                 return self._initialising_frame(frame, small, flow, t_start, timings)
             else:
@@ -246,9 +262,10 @@ class Tracker:
         if self._reference is None:
             self._start_initialisation(prev.index)
         t0 = time.perf_counter()
-        result = self.mask(MaskInputs(prev.rgb, small.rgb, flow, previous_mask=prev.dynamic))
+        result = self.mask(MaskInputs(prev.rgb, small.rgb, flow, previous_mask=prev.dynamic,
+                                      previous_probability=prev.probability))
         timings["mask"] = (time.perf_counter() - t0) * 1e3
-        self.tracks.advance(flow, result.mask)
+        self.tracks.advance(flow, result.unsafe_for_pose)
         self._init_history.append((frame.index, self.tracks.ids.copy(), self.tracks.positions.copy()))
         T_wc = prev.T_wc.copy()
         anchor = self.keyframe_indices[-1]
@@ -262,7 +279,9 @@ class Tracker:
             T_wc = self._kf_poses[frame.index].copy()
             depth = self._frame_depth(small, T_wc)
         warped = warp_mask_forward(result.mask, flow)
-        self._prev = _Previous(frame.index, small.rgb, depth, T_wc, warped)
+        self._prev = _Previous(frame.index, small.rgb, depth, T_wc, warped,
+                               probability=self._carry_probability(result, flow),
+                               unsafe=self._carry_unsafe(result, flow, warped))
         mask_full = self._upsample_mask(warped, frame)
         return self._result(frame, T_wc, mask_full, depth, is_kf, False, t_start, timings)
 
@@ -277,9 +296,9 @@ class Tracker:
         inside = ((predicted[:, 0] >= 0) & (predicted[:, 0] <= self.proc.width - 1) & (predicted[:, 1] >= 0)
                   & (predicted[:, 1] <= self.proc.height - 1))
         usable = mapped & inside
-        if prev.dynamic is not None:
-            usable &= ~self.tracks.on_mask(self._dilate(prev.dynamic, self.pose_mask_dilate_px))
-        guess = self._ego_guess(flow, prev.depth, prior, prev.dynamic, cam0[usable], predicted[usable])
+        if prev.avoid is not None:
+            usable &= ~self.tracks.on_mask(self._dilate(prev.avoid, self.pose_mask_dilate_px))
+        guess = self._ego_guess(flow, prev.depth, prior, prev.avoid, cam0[usable], predicted[usable])
         depth1 = None
         if not self._map_only:
             depth1 = self._frame_depth(small, prev.T_wc @ invert(guess))
@@ -290,9 +309,11 @@ class Tracker:
             t0 = time.perf_counter()
             ego, valid = fast_ego_flow(prev.depth, self.K, guess)
             mask_result = self.mask(MaskInputs(prev.rgb, small.rgb, flow, prev.depth, ego, valid,
-                                               self.pose.threshold_scale(r), depth1, guess, self.K, prev.dynamic))
+                                               self.pose.threshold_scale(r), depth1, guess, self.K, prev.dynamic,
+                                               depth0_from_map=self._map_only or prev.depth_from_map,
+                                               previous_probability=prev.probability))
             t1 = time.perf_counter()
-            grown = self._dilate(mask_result.mask, self.pose_mask_dilate_px)
+            grown = self._dilate(mask_result.unsafe_for_pose, self.pose_mask_dilate_px)
             use = mapped & inside & ~self.tracks.on_mask(grown)
             if self.use_map_tracks and use.sum() >= 6:
                 map_points, map_pixels = cam0[use], predicted[use]
@@ -307,6 +328,7 @@ class Tracker:
                 guess = result.T_c1_c0
         timings["network_update"] = (time.perf_counter() - t_rounds) * 1e3
         lost = not self._plausible(result)
+        reinitialisations_before = self.reinitialisations
         if lost:
             self.lost_frames += 1
             self._consecutive_lost += 1
@@ -317,8 +339,8 @@ class Tracker:
             self._velocity = T_c1_c0.copy()
             self._steps = (self._steps + [float(np.linalg.norm(T_c1_c0[:3, 3]))])[-20:]
         T_wc = prev.T_wc @ invert(T_c1_c0)
-        dynamic = mask_result.mask
-        self.tracks.advance(flow, dynamic)
+        dynamic, unsafe = mask_result.mask, mask_result.unsafe_for_pose
+        self.tracks.advance(flow, unsafe)
         if not lost:
             self._drop_track_outliers(T_wc)
             if self._map_only and self.triangulate_every_frame:
@@ -328,14 +350,14 @@ class Tracker:
         is_kf = False
         map_lost = self._map_only and n_mapped < self.min_map_points // 4
         if self._consecutive_lost >= self.reinit_after or map_lost:
-            depth = self._reinitialise(frame, small, T_wc, prev.depth, depth1, dynamic)
+            depth = self._reinitialise(frame, small, T_wc, prev.depth, depth1, unsafe)
             is_kf = True
         else:
             if self.policy.is_keyframe(frame.index, anchor, n_mapped) and not lost:
                 t0 = time.perf_counter()
                 # new tracks avoid this frame's and the previous frame's dynamic regions, grown: a mover the
                 # mask lost for a frame must not seed the map
-                forbidden = dynamic if prev.dynamic is None else (dynamic | prev.dynamic)
+                forbidden = unsafe if prev.avoid is None else (unsafe | prev.avoid)
                 T_wc = self._keyframe_update(frame.index, T_wc, small, depth1,
                                              self._dilate(forbidden, self.pose_mask_dilate_px))
                 timings["ba"] = (time.perf_counter() - t0) * 1e3
@@ -344,7 +366,12 @@ class Tracker:
                 self._frames.append((frame.timestamp, anchor, invert(self._kf_poses[anchor]) @ T_wc))
             depth = depth1 if not self._map_only else self._frame_depth(small, T_wc)
         warped = warp_mask_forward(dynamic, flow)
-        self._prev = _Previous(frame.index, small.rgb, depth, T_wc, warped)
+        # a lost frame's P(dynamic) was judged against a pose that failed, and a restarted map judges afresh:
+        # neither is a prior worth carrying
+        restarted = lost or self.reinitialisations > reinitialisations_before
+        self._prev = _Previous(frame.index, small.rgb, depth, T_wc, warped,
+                               probability=None if restarted else self._carry_probability(mask_result, flow),
+                               unsafe=self._carry_unsafe(mask_result, flow, warped))
         mask_full = self._upsample_mask(warped, frame)
         return self._result(frame, T_wc, mask_full, depth, is_kf, lost, t_start, timings)
 
@@ -396,6 +423,20 @@ class Tracker:
         if depth.shape != small.rgb.shape[:2]:
             depth = cv2.resize(depth, (self.proc.width, self.proc.height), interpolation=cv2.INTER_NEAREST)
         return np.where(np.isfinite(depth), depth, 0).astype(np.float32)
+
+    @staticmethod
+    def _carry_probability(result, flow: np.ndarray) -> np.ndarray | None:
+        """The strategy's P(dynamic) map (None when it gives none) carried along the flow into frame t."""
+        if result is None or result.probability is None:
+            return None
+        return warp_map_forward(result.probability, flow)
+
+    @staticmethod
+    def _carry_unsafe(result, flow: np.ndarray, warped_mask: np.ndarray) -> np.ndarray | None:
+        """The strategy's pose exclusion carried along the flow into frame t (None when it is the mask itself)."""
+        if result is None or result.pose_exclude is None:
+            return None
+        return warp_mask_forward(result.pose_exclude, flow) | warped_mask
 
     @staticmethod
     def _dilate(mask: np.ndarray, px: int) -> np.ndarray:

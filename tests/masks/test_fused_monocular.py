@@ -1,0 +1,117 @@
+"""The fused mask's monocular pieces: a map-rendered depth is never used to outline movers, the temporal
+(HMM) prior, texture-weighted flow evidence, and the pose exclusion that is a superset of the mask."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dy3dgs.errors import ConfigError
+from dy3dgs.eval.masks import mask_scores
+from dy3dgs.geometry import invert
+from dy3dgs.masks.base import MaskInputs, MaskResult
+from dy3dgs.masks.fused import FusedMask
+from dy3dgs.masks.residuals import fast_ego_flow
+from dy3dgs.registry import build
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "tests" / "tracking"))
+from box_room_scene import BoxRoomScene  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def scene_pair():
+    """(MaskInputs of frames 10 -> 11 with the true pose and both depths, true mask, static-scene depth of 10)."""
+    scene = BoxRoomScene()
+    (f0, truth, T0), (f1, _, T1) = scene.frames(12)[10:12]
+    static = BoxRoomScene(spheres=())
+    static_depth = static.render(f0.timestamp)[1]  # what a map of the static scene renders: no sphere
+    K = scene.intrinsics.K
+    T = invert(T1) @ T0
+    flow = build("flow", "dis")(f0.rgb, f1.rgb)
+    ego, valid = fast_ego_flow(static_depth, K, T)
+    inputs = MaskInputs(f0.rgb, f1.rgb, flow, static_depth, ego, valid, 1.0, None, T, K)
+    return inputs, truth
+
+
+def test_a_map_depth_is_not_used_to_outline_movers(scene_pair, monkeypatch):
+    inputs, truth = scene_pair
+    fused = FusedMask()
+
+    def no_snapping(*_args, **_kwargs):
+        raise AssertionError("snapped to the segments of a depth that cannot show the mover")
+
+    monkeypatch.setattr(fused, "_snap_to_segments", no_snapping)
+    result = fused(replace(inputs, depth0_from_map=True))
+    assert mask_scores(result.mask, truth).iou > 0.6
+    # the same depth taken for an observation is snapped to: the sphere has no segment of its own there, and
+    # the mask is cut back to the background's segments (the bug this flag fixes)
+    with pytest.raises(AssertionError, match="snapped"):
+        fused(replace(inputs, depth0_from_map=False))
+
+
+def test_the_pose_exclusion_covers_the_mask_and_every_flow_flagged_pixel(scene_pair):
+    inputs, _ = scene_pair
+    result = FusedMask()(replace(inputs, depth0_from_map=True))
+    assert result.pose_exclude is not None
+    assert not (result.mask & ~result.pose_exclude).any()
+    assert not (result.flow_mask & ~result.pose_exclude).any()
+    plain = MaskResult(mask=result.mask)
+    assert plain.unsafe_for_pose is plain.mask
+
+
+def temporal_prior(fused: FusedMask, previous: np.ndarray) -> np.ndarray:
+    """Prior of one object covering a 4x4 image whose previous P(dynamic) map is `previous`."""
+    rows, cols = np.nonzero(np.ones((4, 4), bool))
+    inputs = MaskInputs(np.zeros((4, 4, 3), np.uint8), np.zeros((4, 4, 3), np.uint8), np.zeros((4, 4, 2), np.float32),
+                        previous_probability=previous)
+    labels = np.zeros(len(rows), np.int64)
+    return fused._temporal_prior(inputs, labels, rows, cols, np.array([16.0]), (slice(None), slice(None)))
+
+
+def test_the_temporal_prior_is_the_hmm_prediction_with_asymmetric_transitions():
+    fused = FusedMask(prior=0.5, stay=0.9)
+    assert temporal_prior(fused, np.full((4, 4), 1.0, np.float32))[0] == pytest.approx(0.9)
+    assert temporal_prior(fused, np.full((4, 4), 0.2, np.float32))[0] == pytest.approx(0.9 * 0.2 + 0.5 * 0.8)
+    # judged static before: no memory of it, the prior never drops far below a new object's
+    assert temporal_prior(fused, np.full((4, 4), 0.01, np.float32))[0] > 0.49
+    # not seen before (no candidate there): a new object
+    assert temporal_prior(fused, np.zeros((4, 4), np.float32))[0] == pytest.approx(0.5)
+
+
+def test_a_slow_mover_is_accepted_once_its_evidence_accumulates(scene_pair):
+    """Weak evidence every frame (flow threshold tripled, so only part of the sphere is flagged): rejected at
+    first sight, accepted once the same evidence has been carried as the prior; without memory (stay = prior)
+    never."""
+    inputs, truth = scene_pair
+    weak = replace(inputs, depth0_from_map=True, threshold_scale=3.0)
+
+    def ious(fused: FusedMask) -> list[float]:
+        results = [fused(weak)]
+        for _ in range(4):
+            results.append(fused(replace(weak, previous_probability=results[-1].probability)))
+        return [mask_scores(r.mask, truth).iou for r in results]
+
+    filtered = ious(FusedMask())
+    assert filtered[0] < 0.1 and filtered[-1] > 0.6
+    assert max(ious(FusedMask(stay=0.5))) < 0.1
+
+
+def test_texture_weights_plain_areas_down_and_can_be_switched_off():
+    rng = np.random.default_rng(0)
+    rgb = np.full((60, 80, 3), 128, np.uint8)
+    rgb[:, 40:] = rng.integers(0, 255, (60, 40, 3), dtype=np.uint8)
+    weight = FusedMask()._texture_weight(rgb)
+    assert weight[:, 5:30].max() == pytest.approx(0.05)
+    assert np.median(weight[:, 50:75]) > 0.9
+    assert (FusedMask(texture_percentile=None)._texture_weight(rgb) == 1).all()
+
+
+@pytest.mark.parametrize("options", [{"stay": 0.4}, {"stay": 1.0}, {"texture_percentile": 0}, {"texture_percentile": 101}])
+def test_bad_temporal_or_texture_options_are_config_errors(options):
+    with pytest.raises(ConfigError, match="mask."):
+        build("mask", {"name": "fused", **options})
