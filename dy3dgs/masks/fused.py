@@ -148,7 +148,7 @@ class FusedMask(MaskStrategy):
     flow: options of the flow cue (as conf/mask/flow.yaml); depth: options of the depth cue (conf/mask/depth.yaml).
     """
 
-    def __init__(self, threshold: float = 0.95, prior: float = 0.5, stay: float = 0.9,
+    def __init__(self, threshold: float = 0.95, prior: float = 0.5, stay: float = 0.95,
                  flow_sharpness: float = 3.0,
                  depth_sharpness: float = 3.0, flow_static_sharpness: float = 6.0,
                  depth_static_sharpness: float = 12.0, flow_miss: float = 0.2, depth_miss: float = 0.6, soft_factor: float = 0.6, objects: int | None = None,

@@ -49,7 +49,9 @@ RenderDepthFn = Callable[[np.ndarray, Intrinsics], "np.ndarray | None"]
 class TrackResult:
     """One tracked frame. T_wc: 4x4 estimate at tracking time (bundle adjustment may refine it later, see
     `Tracker.trajectory`); mask: HxW bool dynamic mask at the frame's resolution; depth: HxW float32 metres used
-    for the frame at the frame's resolution, or None; timings_ms: flow, mask, pose, network_update, ba, total."""
+    for the frame at the frame's resolution, or None; timings_ms: flow, mask, pose, network_update, ba, total;
+    unsafe: HxW bool pixels not safely static (the mask strategy's `pose_exclude`, a superset of `mask`) or None
+    when that is the mask itself - what the map must not be built from either."""
 
     index: int
     timestamp: float
@@ -59,6 +61,12 @@ class TrackResult:
     is_keyframe: bool
     lost: bool
     timings_ms: dict[str, float] = field(default_factory=dict)
+    unsafe: np.ndarray | None = None
+
+    @property
+    def static_unsafe(self) -> np.ndarray:
+        """HxW bool: `unsafe` when known, else `mask`."""
+        return self.mask if self.unsafe is None else self.unsafe
 
 
 @dataclass
@@ -283,7 +291,8 @@ class Tracker:
                                probability=self._carry_probability(result, flow),
                                unsafe=self._carry_unsafe(result, flow, warped))
         mask_full = self._upsample_mask(warped, frame)
-        return self._result(frame, T_wc, mask_full, depth, is_kf, False, t_start, timings)
+        return self._result(frame, T_wc, mask_full, depth, is_kf, False, t_start, timings,
+                            self._prev.unsafe)
 
     def _tracking_frame(self, frame: Frame, small: Frame, flow: np.ndarray, t_start: float,
                         timings: dict) -> TrackResult:
@@ -373,7 +382,7 @@ class Tracker:
                                probability=None if restarted else self._carry_probability(mask_result, flow),
                                unsafe=self._carry_unsafe(mask_result, flow, warped))
         mask_full = self._upsample_mask(warped, frame)
-        return self._result(frame, T_wc, mask_full, depth, is_kf, lost, t_start, timings)
+        return self._result(frame, T_wc, mask_full, depth, is_kf, lost, t_start, timings, self._prev.unsafe)
 
     # ----- pieces ------------------------------------------------------------------------------------------
     @property
@@ -719,7 +728,8 @@ class Tracker:
         return cv2.resize(mask.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
 
     def _result(self, frame: Frame, T_wc: np.ndarray, mask: np.ndarray, depth: np.ndarray | None,
-                is_kf: bool, lost: bool, t_start: float, timings: dict) -> TrackResult:
+                is_kf: bool, lost: bool, t_start: float, timings: dict,
+                unsafe: np.ndarray | None = None) -> TrackResult:
         h, w = frame.shape
         full_depth = None
         if depth is not None:
@@ -730,4 +740,6 @@ class Tracker:
             else:
                 full_depth = cv2.resize(depth, (w, h), interpolation=cv2.INTER_NEAREST)
         timings["total"] = (time.perf_counter() - t_start) * 1e3
-        return TrackResult(frame.index, frame.timestamp, T_wc.copy(), mask, full_depth, is_kf, lost, timings)
+        unsafe_full = None if unsafe is None else self._upsample_mask(unsafe, frame)
+        return TrackResult(frame.index, frame.timestamp, T_wc.copy(), mask, full_depth, is_kf, lost, timings,
+                           unsafe_full)

@@ -43,6 +43,26 @@ def parallax_deg(points0: np.ndarray, T_c1_c0: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip((a * b).sum(axis=1), -1.0, 1.0)))
 
 
+def essential_pose(p0: np.ndarray, p1: np.ndarray, K: np.ndarray, ransac_px: float):
+    """Relative pose from the essential matrix of (m, 2) float64 correspondences -> (count, R, t, (m, 1) mask of
+    the points in front of both cameras) or None.
+
+    With a short baseline one RANSAC run is a lottery: near-degenerate essential matrices (close to a pure
+    rotation) explain most points within a pixel, and the pose they decompose into puts only a few points in front
+    of both cameras. So three hypotheses are drawn (RANSAC at `ransac_px` and at half of it, MAGSAC++) and the one
+    whose decomposition keeps the most points in front of both cameras wins: the true motion is the one the
+    whole static scene agrees with."""
+    best = None
+    for method, threshold in ((cv2.RANSAC, ransac_px), (cv2.RANSAC, 0.5 * ransac_px), (cv2.USAC_MAGSAC, ransac_px)):
+        E, inl = cv2.findEssentialMat(p0, p1, K, method, 0.999, threshold)
+        if E is None or E.shape != (3, 3) or inl is None or not inl.any():
+            continue
+        count, R, t, pose_inl = cv2.recoverPose(E, p0, p1, K, mask=inl.copy())
+        if best is None or count > best[0]:
+            best = (int(count), R, t, pose_inl)
+    return best
+
+
 def two_view_initialise(uv0: np.ndarray, uv1: np.ndarray, K: np.ndarray, ransac_px: float = 1.0,
                         min_points: int = 60, min_parallax_deg: float = 1.0,
                         max_reprojection_px: float = 2.0) -> TwoViewResult | None:
@@ -51,12 +71,10 @@ def two_view_initialise(uv0: np.ndarray, uv1: np.ndarray, K: np.ndarray, ransac_
     if len(uv0) < min_points:
         return None
     p0, p1 = uv0.astype(np.float64), uv1.astype(np.float64)
-    E, inl = cv2.findEssentialMat(p0, p1, K, cv2.RANSAC, 0.999, ransac_px)
-    if E is None or E.shape != (3, 3) or inl is None or inl.sum() < min_points:
+    best = essential_pose(p0, p1, K, ransac_px)
+    if best is None or best[0] < min_points:
         return None
-    count, R, t, pose_inl = cv2.recoverPose(E, p0, p1, K, mask=inl.copy())
-    if count < min_points:
-        return None
+    count, R, t, pose_inl = best
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, t.ravel() / max(np.linalg.norm(t), 1e-12)
     P0 = K @ np.eye(3, 4)
