@@ -293,6 +293,7 @@ def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tr
         "variant_label": variant_label(variant),
         **{f"variant_{axis}": name for axis, name in variant.items()},
         "seed": int(cfg.seed),
+        "sequence_seed": cfg.seq.get("seed"),
         "repeat": int(cfg.repeat),
         "frames": state.frames_done,
         "frames_in_sequence": len(sequence),

@@ -40,6 +40,7 @@ RECORD_FIELDS = {
     "run_id": "id of the run: its config hash (which includes `repeat`), or make_run_id(hash, repeat)",
     "config_hash": "config_hash() of the composed config, without volatile keys",
     "repeat": "repeat index within the sweep cell (int)",
+    "sequence_seed": "the generator seed of a synthetic sequence (seq.seed), None for recorded datasets",
     "status": "'ok' | 'failed' (tracking failure; 'X' in tables) | 'skipped', 'partial', ... = not complete",
     "error": "one-line error message of a failed run, else absent/None",
     "sequence": "sequence name as in conf/seq (tum_fr3_walking_xyz, bonn_balloon2, synth_walking, ...)",

@@ -1,0 +1,41 @@
+"""The per-seed report: seeded runs laid out per sequence and seed, with means; recorded datasets left out."""
+
+from __future__ import annotations
+
+import pytest
+
+from dy3dgs.report.records import append_record
+from dy3dgs.report.seeds import main, seed_table
+
+
+def record(run_id, sequence, seed, mask, ate_m, iou, status="ok"):
+    return {"run_id": run_id, "config_hash": run_id, "status": status, "sequence": sequence, "sequence_seed": seed,
+            "variant_label": f"{mask}+single_pass", "variant": {"mask": mask, "pose": "single_pass"},
+            "ate_rmse_kf_m": ate_m, "mask_iou": iou, "recorded_at": "2026-12-12T00:00:00+00:00"}
+
+
+@pytest.fixture
+def records_dir(tmp_path):
+    rows = [record("a", "synth_box", 0, "flow", 0.04, 0.40), record("b", "synth_box", 1, "flow", 0.06, 0.30),
+            record("c", "synth_box", 0, "fused", 0.02, 0.50), record("d", "synth_box", 1, "fused", 0.04, 0.42),
+            record("e", "tum_fr3_walking_xyz", None, "fused", 0.01, None),
+            record("f", "synth_box", 2, "fused", None, None, status="failed")]
+    for row in rows:
+        append_record(tmp_path, row)
+    return tmp_path
+
+
+def test_seeded_runs_are_laid_out_per_seed_with_means(records_dir):
+    runs, text = seed_table(records_dir)
+    assert sorted(runs["seed"].unique()) == [0, 1]  # the recorded dataset and the failed run are left out
+    means = runs.groupby("variant")["ate_cm"].mean()
+    assert means["fused+single_pass"] == pytest.approx(3.0) and means["flow+single_pass"] == pytest.approx(5.0)
+    assert "| synth_box 1 |" in text and "iou fused+single_pass" in text
+
+
+def test_the_command_writes_the_report_and_names_a_wrong_folder(records_dir, tmp_path, capsys):
+    out = tmp_path / "seeds.md"
+    assert main([str(records_dir), "--out", str(out)]) == 0
+    assert "Mean per sequence" in out.read_text()
+    assert main([str(tmp_path / "nowhere")]) == 2
+    assert "has no runs/ folder" in capsys.readouterr().err
