@@ -5,7 +5,7 @@
 Monocular runs swing by several centimetres from one generator seed to the next, so one cell per variant says
 little; `conf/experiment/mask_seeds.yaml` runs each variant over `seq.seed` = 0, 1, 2 and this report lays the
 runs out side by side: keyframe ATE (cm, Sim(3)) and dynamic-mask IoU per sequence and seed, then the mean per
-sequence and over all runs. Runs whose record has no `sequence_seed` (recorded datasets) are left out.
+sequence and over all runs. Runs without a generator seed (recorded datasets) are left out.
 """
 
 from __future__ import annotations
@@ -22,13 +22,31 @@ def frame_markdown(frame) -> str:
     def label(key) -> str:
         return " ".join(str(k) for k in key) if isinstance(key, tuple) else str(key)
 
-    header = [label(frame.index.names if frame.index.nlevels > 1 else frame.index.name or "")]
+    header = [label(tuple(frame.index.names) if frame.index.nlevels > 1 else frame.index.name or "")]
     header += [label(c) for c in frame.columns]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    counts = ["count" in label(c) for c in frame.columns]
     for key, row in frame.iterrows():
-        cells = [label(key)] + [f"{v:.3f}" if isinstance(v, float) else str(v) for v in row.tolist()]
+        cells = [label(key)] + [f"{int(v)}" if is_count and v == v else f"{v:.3f}" if isinstance(v, float) else str(v)
+                                for v, is_count in zip(row.tolist(), counts)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def seed_of(row) -> int | None:
+    """The generator seed of a run: its record's `sequence_seed`, else (records written before that field) `seq.seed`
+    in the config.yaml of its run folder when that is still there, else None."""
+    value = row.get("sequence_seed")
+    if value is not None and value == value:  # not NaN
+        return int(value)
+    config = Path(str(row.get("run_dir", ""))) / "config.yaml"
+    if config.is_file():
+        import yaml
+
+        seq = (yaml.safe_load(config.read_text(encoding="utf-8")) or {}).get("seq") or {}
+        if isinstance(seq.get("seed"), int):
+            return seq["seed"]
+    return None
 
 
 def seed_table(records_dir: str | Path):
@@ -37,9 +55,11 @@ def seed_table(records_dir: str | Path):
     import pandas as pd
 
     frame = read_records(records_dir)
-    if frame.empty or "sequence_seed" not in frame:
+    if not frame.empty:
+        frame["sequence_seed"] = [seed_of(row) for _, row in frame.iterrows()]
+        frame = frame[(frame["status"] == "ok") & frame["sequence_seed"].notna()]
+    if frame.empty:
         return pd.DataFrame(columns=["sequence", "seed", "variant", "ate_cm", "iou"]), "no seeded runs found\n"
-    frame = frame[(frame["status"] == "ok") & frame["sequence_seed"].notna()]
     runs = pd.DataFrame({
         "sequence": frame["sequence"],
         "seed": frame["sequence_seed"].astype(int),

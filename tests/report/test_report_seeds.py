@@ -39,3 +39,15 @@ def test_the_command_writes_the_report_and_names_a_wrong_folder(records_dir, tmp
     assert "Mean per sequence" in out.read_text()
     assert main([str(tmp_path / "nowhere")]) == 2
     assert "has no runs/ folder" in capsys.readouterr().err
+
+
+def test_an_older_record_without_the_seed_field_takes_it_from_its_run_folder(tmp_path):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "config.yaml").write_text("seq:\n  name: synthetic\n  seed: 2\n")
+    row = record("g", "synth_walking", None, "fused", 0.03, 0.6)
+    del row["sequence_seed"]
+    row["run_dir"] = str(run_dir)
+    append_record(tmp_path / "records", row)
+    runs, _ = seed_table(tmp_path / "records")
+    assert runs["seed"].tolist() == [2]
