@@ -38,13 +38,13 @@ real:
 tracker_scenes:
   sequences:
     one_sphere:                  # a large textured sphere (about 20% of the view) crossing 2 m in front
-      fused_ate_max_m: 0.03      # measured 0.016 m (se3); none 0.114 m, flow 0.015 m, depth 0.091 m
+      fused_ate_max_m: 0.03      # measured 0.016 m (se3); none 0.114 m, flow 0.015 m, depth 0.091 m (second session: fused 0.015)
       fused_over_none_max: 0.5   # ATE(fused) / ATE(none): measured 0.14
-      fused_iou_min: 0.85        # measured 0.98 (flow 0.85, depth 0.09)
+      fused_iou_min: 0.85        # measured 0.98 (flow 0.85, depth 0.09); second session 0.96
     two_spheres:                 # plus a second sphere moving diagonally away from the camera
-      fused_ate_max_m: 0.03      # measured 0.017 m; none 0.148 m
+      fused_ate_max_m: 0.03      # measured 0.017 m; none 0.148 m (second session: fused 0.015, flow 0.015)
       fused_over_none_max: 0.5   # measured 0.11
-      fused_iou_min: 0.7         # measured 0.79 (flow 0.72, depth 0.06)
+      fused_iou_min: 0.7         # measured 0.79 (flow 0.72, depth 0.06); second session 0.80
   # The fused mask must beat both single cues' IoU by at least this margin on every sequence above.
   iou_margin: 0.02
   # Monocular (depth=map) on one_sphere must initialise and stay below this Sim(3) ATE.
