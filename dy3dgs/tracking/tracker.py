@@ -50,8 +50,8 @@ class TrackResult:
     """One tracked frame. T_wc: 4x4 estimate at tracking time (bundle adjustment may refine it later, see
     `Tracker.trajectory`); mask: HxW bool dynamic mask at the frame's resolution; depth: HxW float32 metres used
     for the frame at the frame's resolution, or None; timings_ms: flow, mask, pose, network_update, ba, total;
-    unsafe: HxW bool pixels not safely static (the mask strategy's `pose_exclude`, a superset of `mask`) or None
-    when that is the mask itself - what the map must not be built from either."""
+    unsafe: HxW bool pixels not safely static (the mask strategy's `pose_exclude`, a superset of `mask`; the mask
+    itself when the strategy gives none), always set by the tracker - what the map must not be built from either."""
 
     index: int
     timestamp: float
@@ -63,11 +63,6 @@ class TrackResult:
     timings_ms: dict[str, float] = field(default_factory=dict)
     unsafe: np.ndarray | None = None
 
-    @property
-    def static_unsafe(self) -> np.ndarray:
-        """HxW bool: `unsafe` when known, else `mask`."""
-        return self.mask if self.unsafe is None else self.unsafe
-
 
 @dataclass
 class _Previous:
@@ -78,32 +73,47 @@ class _Previous:
     dynamic: np.ndarray | None = None  # dynamic mask in this frame's pixels (processing resolution)
     depth_from_map: bool = False  # depth is the map's reconstruction (static scene only), not an observation
     probability: np.ndarray | None = None  # the mask strategy's P(dynamic) carried into this frame's pixels
-    unsafe: np.ndarray | None = None  # pixels the pose must not rely on (MaskResult.unsafe_for_pose), this frame's
+    unsafe: np.ndarray | None = None  # pixels tracking avoids (MaskResult.unsafe_for_pose carried); default: dynamic
 
-    @property
-    def avoid(self) -> np.ndarray | None:
-        """Pixels of this frame that tracking avoids: `unsafe` when known, else the dynamic mask."""
-        return self.unsafe if self.unsafe is not None else self.dynamic
+    def __post_init__(self) -> None:
+        if self.unsafe is None:
+            self.unsafe = self.dynamic
+
+
+def _splat_targets(values0: np.ndarray, flow: np.ndarray):
+    """Non-zero pixels of an HxW map of frame t-1 and where the HxWx2 flow lands them in frame t (nearest pixel),
+    those landing inside only -> (rows, cols, v, u)."""
+    h, w = values0.shape
+    rows, cols = np.nonzero(values0)
+    u = np.rint(cols + flow[rows, cols, 0]).astype(np.int64)
+    v = np.rint(rows + flow[rows, cols, 1]).astype(np.int64)
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    return rows[inside], cols[inside], v[inside], u[inside]
+
+
+def _close(image: np.ndarray, close_px: int) -> np.ndarray:
+    return cv2.morphologyEx(image, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px)))
 
 
 def warp_mask_forward(mask0: np.ndarray, flow: np.ndarray, close_px: int = 5) -> np.ndarray:
     """Carry an HxW bool mask of frame t-1 into frame t along the HxWx2 flow (forward splat, then closing)."""
-    return warp_map_forward(mask0.astype(np.float32), flow, close_px) > 0.5
+    out = np.zeros(mask0.shape, dtype=np.uint8)
+    _, _, v, u = _splat_targets(mask0, flow)
+    if len(v):
+        out[v, u] = 1
+        out = _close(out, close_px)
+    return out.astype(bool)
 
 
 def warp_map_forward(values0: np.ndarray, flow: np.ndarray, close_px: int = 5) -> np.ndarray:
     """Carry an HxW float map of frame t-1 (0 = nothing there) into frame t along the HxWx2 flow: each non-zero
     pixel is splatted to its nearest target pixel (the largest value wins where several land), then a grey
     closing fills the holes a stretching motion leaves. -> HxW float32."""
-    h, w = values0.shape
-    rows, cols = np.nonzero(values0)
-    out = np.zeros((h, w), dtype=np.float32)
-    if len(rows):
-        u = np.rint(cols + flow[rows, cols, 0]).astype(np.int64)
-        v = np.rint(rows + flow[rows, cols, 1]).astype(np.int64)
-        inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-        np.maximum.at(out, (v[inside], u[inside]), values0[rows[inside], cols[inside]].astype(np.float32))
-        out = cv2.morphologyEx(out, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px)))
+    out = np.zeros(values0.shape, dtype=np.float32)
+    rows, cols, v, u = _splat_targets(values0, flow)
+    if len(v):
+        np.maximum.at(out, (v, u), values0[rows, cols].astype(np.float32))
+        out = _close(out, close_px)
     return out
 
 
@@ -305,9 +315,9 @@ class Tracker:
         inside = ((predicted[:, 0] >= 0) & (predicted[:, 0] <= self.proc.width - 1) & (predicted[:, 1] >= 0)
                   & (predicted[:, 1] <= self.proc.height - 1))
         usable = mapped & inside
-        if prev.avoid is not None:
-            usable &= ~self.tracks.on_mask(self._dilate(prev.avoid, self.pose_mask_dilate_px))
-        guess = self._ego_guess(flow, prev.depth, prior, prev.avoid, cam0[usable], predicted[usable])
+        if prev.unsafe is not None:
+            usable &= ~self.tracks.on_mask(self._dilate(prev.unsafe, self.pose_mask_dilate_px))
+        guess = self._ego_guess(flow, prev.depth, prior, prev.unsafe, cam0[usable], predicted[usable])
         depth1 = None
         if not self._map_only:
             depth1 = self._frame_depth(small, prev.T_wc @ invert(guess))
@@ -366,7 +376,7 @@ class Tracker:
                 t0 = time.perf_counter()
                 # new tracks avoid this frame's and the previous frame's dynamic regions, grown: a mover the
                 # mask lost for a frame must not seed the map
-                forbidden = unsafe if prev.avoid is None else (unsafe | prev.avoid)
+                forbidden = unsafe if prev.unsafe is None else (unsafe | prev.unsafe)
                 T_wc = self._keyframe_update(frame.index, T_wc, small, depth1,
                                              self._dilate(forbidden, self.pose_mask_dilate_px))
                 timings["ba"] = (time.perf_counter() - t0) * 1e3
@@ -441,11 +451,12 @@ class Tracker:
         return warp_map_forward(result.probability, flow)
 
     @staticmethod
-    def _carry_unsafe(result, flow: np.ndarray, warped_mask: np.ndarray) -> np.ndarray | None:
-        """The strategy's pose exclusion carried along the flow into frame t (None when it is the mask itself)."""
-        if result is None or result.pose_exclude is None:
-            return None
-        return warp_mask_forward(result.pose_exclude, flow) | warped_mask
+    def _carry_unsafe(result, flow: np.ndarray, warped_mask: np.ndarray) -> np.ndarray:
+        """The strategy's pose exclusion (with its mask, in case a strategy's is not a superset) carried along the
+        flow into frame t; the already carried mask itself when the strategy gives none."""
+        if result.pose_exclude is None:
+            return warped_mask
+        return warp_mask_forward(result.pose_exclude | result.mask, flow)
 
     @staticmethod
     def _dilate(mask: np.ndarray, px: int) -> np.ndarray:
@@ -740,6 +751,6 @@ class Tracker:
             else:
                 full_depth = cv2.resize(depth, (w, h), interpolation=cv2.INTER_NEAREST)
         timings["total"] = (time.perf_counter() - t_start) * 1e3
-        unsafe_full = None if unsafe is None else self._upsample_mask(unsafe, frame)
+        unsafe_full = mask if unsafe is None else self._upsample_mask(unsafe, frame)
         return TrackResult(frame.index, frame.timestamp, T_wc.copy(), mask, full_depth, is_kf, lost, timings,
                            unsafe_full)
