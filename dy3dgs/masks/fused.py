@@ -180,6 +180,7 @@ class FusedMask(MaskStrategy):
             raise ConfigError(f"mask.texture_percentile={texture_percentile} must be in (0, 100], or null for no "
                               "texture weighting")
         self.texture_percentile = texture_percentile
+        self._texture_cache: tuple[np.ndarray, np.ndarray] | None = None  # (image, its weights), the last one
         self.flow_cue = FlowMask(**(flow or {}))
         self.depth_cue = DepthMask(**(depth or {}))
         self._rng = np.random.default_rng(0)
@@ -271,9 +272,14 @@ class FusedMask(MaskStrategy):
         all ones when `texture_percentile` is null."""
         if self.texture_percentile is None:
             return np.ones(rgb.shape[:2], np.float32)
+        # the iterative pose update segments the same frame pair once per round: weigh its image once
+        if self._texture_cache is not None and self._texture_cache[0] is rgb:
+            return self._texture_cache[1]
         strength = cv2.cornerMinEigenVal(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), 5, 3)
         reference = max(float(np.percentile(strength[::4, ::4], self.texture_percentile)), 1e-9)
-        return np.clip(strength / reference, 0.05, 1.0)
+        weight = np.clip(strength / reference, 0.05, 1.0)
+        self._texture_cache = (rgb, weight)
+        return weight
 
     def _temporal_prior(self, inputs: MaskInputs, labels: np.ndarray, rows: np.ndarray, cols: np.ndarray,
                         n: np.ndarray, sub) -> np.ndarray:
