@@ -3,39 +3,29 @@
 
 from __future__ import annotations
 
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from dy3dgs.errors import ConfigError
 from dy3dgs.eval.masks import mask_scores
-from dy3dgs.geometry import invert
 from dy3dgs.masks.base import MaskInputs, MaskResult
 from dy3dgs.masks.fused import FusedMask
 from dy3dgs.masks.residuals import fast_ego_flow
 from dy3dgs.registry import build
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "tests" / "tracking"))
-from box_room_scene import BoxRoomScene  # noqa: E402
+from box_room_scene import BoxRoomScene  # noqa: E402  (on the path by tests/masks/conftest.py)
 
 
 @pytest.fixture(scope="module")
-def scene_pair():
-    """(MaskInputs of frames 10 -> 11 with the true pose and both depths, true mask, static-scene depth of 10)."""
-    scene = BoxRoomScene()
-    (f0, truth, T0), (f1, _, T1) = scene.frames(12)[10:12]
-    static = BoxRoomScene(spheres=())
-    static_depth = static.render(f0.timestamp)[1]  # what a map of the static scene renders: no sphere
-    K = scene.intrinsics.K
-    T = invert(T1) @ T0
-    flow = build("flow", "dis")(f0.rgb, f1.rgb)
-    ego, valid = fast_ego_flow(static_depth, K, T)
-    inputs = MaskInputs(f0.rgb, f1.rgb, flow, static_depth, ego, valid, 1.0, None, T, K)
-    return inputs, truth
+def scene_pair(box_room_pair):
+    """(MaskInputs of frames 10 -> 11 as a monocular tracker sees them: true pose, the depth a map of the static
+    scene renders for frame 10 (no sphere) as depth0, no depth of frame 11; the true mask)."""
+    p = box_room_pair
+    static_depth = BoxRoomScene(spheres=()).render(p.frame0.timestamp)[1]
+    ego, valid = fast_ego_flow(static_depth, p.K, p.T_c1_c0)
+    return MaskInputs(p.frame0.rgb, p.frame1.rgb, p.flow, static_depth, ego, valid, 1.0, None, p.T_c1_c0, p.K), p.truth
 
 
 def test_a_map_depth_is_not_used_to_outline_movers(scene_pair, monkeypatch):

@@ -3,9 +3,6 @@ the moving sphere, the Bayesian fusion beats both, and the configuration errors 
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -16,22 +13,18 @@ from dy3dgs.masks.base import MaskInputs
 from dy3dgs.masks.fused import beta_likelihood_ratio, object_posterior
 from dy3dgs.masks.residuals import fast_ego_flow
 from dy3dgs.registry import build
+from repo_testing import CONF
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "tests" / "tracking"))
-from box_room_scene import BoxRoomScene  # noqa: E402
+from box_room_scene import BoxRoomScene  # noqa: E402  (on the path by tests/masks/conftest.py)
 
 
 @pytest.fixture(scope="module")
-def pair():
+def pair(box_room_pair):
     """MaskInputs for frames 10 -> 11 of the box room with the true relative pose, plus the true mask."""
-    scene = BoxRoomScene()
-    (f0, truth, T0), (f1, _, T1) = scene.frames(12)[10:12]
-    K = scene.intrinsics.K
-    T = invert(T1) @ T0
-    flow = build("flow", "dis")(f0.rgb, f1.rgb)
-    ego, valid = fast_ego_flow(f0.depth, K, T)
-    return MaskInputs(f0.rgb, f1.rgb, flow, f0.depth, ego, valid, 1.0, f1.depth, T, K), truth
+    p = box_room_pair
+    ego, valid = fast_ego_flow(p.frame0.depth, p.K, p.T_c1_c0)
+    return MaskInputs(p.frame0.rgb, p.frame1.rgb, p.flow, p.frame0.depth, ego, valid, 1.0, p.frame1.depth,
+                      p.T_c1_c0, p.K), p.truth
 
 
 def iou(name: str, inputs: MaskInputs, truth: np.ndarray) -> float:
@@ -103,5 +96,5 @@ def test_fused_threshold_outside_the_open_unit_interval_is_a_config_error(thresh
 def test_mask_configs_build():
     import yaml
 
-    for path in sorted((REPO / "conf" / "mask").glob("*.yaml")):
+    for path in sorted((CONF / "mask").glob("*.yaml")):
         build("mask", yaml.safe_load(path.read_text()))

@@ -73,13 +73,23 @@ def test_keyframe_interval_below_one_is_a_config_error():
     assert policy.is_keyframe(15, 10, tracked_points=10)
 
 
-def test_two_view_recovers_rotation_and_translation_direction():
-    rng = np.random.default_rng(1)
-    points = rng.uniform([-2, -1.5, 2], [2, 1.5, 5], (400, 3))
-    T = se3_exp(np.array([0.2, 0.02, 0.05, 0.01, 0.03, 0.0]))
+def two_view_pixels(T: np.ndarray, seed: int, noise0_px: float, noise1_px: float, n: int = 400):
+    """Pixels of n points 2-5 m in front of camera 0 in camera 0 and in camera T (T_c1_c0), each with Gaussian
+    noise of its own standard deviation (none drawn for 0) -> (uv0, uv1)."""
+    rng = np.random.default_rng(seed)
+    points = rng.uniform([-2, -1.5, 2], [2, 1.5, 5], (n, 3))
     uv0, _ = reprojection(np.eye(4), points, K)
     uv1, _ = reprojection(T, points, K)
-    result = two_view_initialise(uv0 + rng.normal(0, 0.1, uv0.shape), uv1 + rng.normal(0, 0.1, uv1.shape), K)
+    if noise0_px > 0:
+        uv0 = uv0 + rng.normal(0, noise0_px, uv0.shape)
+    if noise1_px > 0:
+        uv1 = uv1 + rng.normal(0, noise1_px, uv1.shape)
+    return uv0, uv1
+
+
+def test_two_view_recovers_rotation_and_translation_direction():
+    T = se3_exp(np.array([0.2, 0.02, 0.05, 0.01, 0.03, 0.0]))
+    result = two_view_initialise(*two_view_pixels(T, 1, 0.1, 0.1), K)
     assert result is not None and result.good.mean() > 0.9
     direction = T[:3, 3] / np.linalg.norm(T[:3, 3])
     assert np.dot(result.T_c1_c0[:3, 3], direction) > 0.999
@@ -87,12 +97,8 @@ def test_two_view_recovers_rotation_and_translation_direction():
 
 
 def test_two_view_refuses_a_pure_rotation():
-    rng = np.random.default_rng(2)
-    points = rng.uniform([-2, -1.5, 2], [2, 1.5, 5], (400, 3))
     T = se3_exp(np.array([0.0, 0.0, 0.0, 0.0, 0.05, 0.0]))
-    uv0, _ = reprojection(np.eye(4), points, K)
-    uv1, _ = reprojection(T, points, K)
-    assert two_view_initialise(uv0, uv1 + rng.normal(0, 0.1, uv1.shape), K) is None
+    assert two_view_initialise(*two_view_pixels(T, 2, 0.0, 0.1), K) is None
 
 
 def test_local_bundle_adjustment_pulls_perturbed_keyframes_back():
