@@ -24,5 +24,8 @@ use_map_tracks: true        # pose from static map points + flow-chained tracks 
 triangulation_min_deg: 1.0  # smallest triangulation angle of a new monocular map point (degrees)
 init_motion_px: 0.0         # two-view init: drop points off their track by > this px in a frame in between (0 = off; 3 = tried)
 triangulate_every_frame: false  # monocular: triangulate new points every frame, not only at keyframes
-render_fill_below: 0.3      # Gaussian-map render fills the map depth when points cover less of the view
+render_fill_below: 0.0      # Gaussian-map render fills the map depth when points cover less of the view (0 = never:
+                            # measured no more accurate than the point fill, at 28 % of the tracking FPS) ...
+render_fill_tolerance: 0.05 # ... scaled to the points, and only when it agrees with them (MAD of log depth ratio)
+point_fill_levels: 4        # holes of the map depth up to ~2^levels px from a map point are interpolated (0 = off)
 seed: 0                     # RNG seed

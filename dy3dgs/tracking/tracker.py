@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from dy3dgs.depth.base import DepthContext, DepthSource
-from dy3dgs.depth.map_depth import MapDepth
+from dy3dgs.depth.map_depth import MapDepth, checked_render_fill, fill_holes_push_pull
 from dy3dgs.errors import ConfigError
 from dy3dgs.flow.base import FlowEstimator
 from dy3dgs.geometry import invert, rotation_angle_deg
@@ -137,7 +137,10 @@ class Tracker:
     triangulation_min_deg: smallest triangulation angle of a new monocular map point; triangulate_every_frame:
     triangulate unmapped tracks against their keyframe at every frame, not only at keyframes; render_fill_below:
     when the map points cover less than this fraction of the view, the attached Gaussian map's rendered depth
-    fills the holes of the map depth; ba_fixed_monocular: keyframes held fixed at the old end of a monocular
+    fills the holes of the map depth, scaled to the points and only when the robust spread of its disagreement
+    with them is within render_fill_tolerance (a relative depth; see `checked_render_fill`); point_fill_levels:
+    the remaining holes up to about 2**levels px from a map point are interpolated from the points around them
+    (`fill_holes_push_pull`; 0 = off); ba_fixed_monocular: keyframes held fixed at the old end of a monocular
     bundle-adjustment window (1 by default, which leaves the window's scale free; 2 fixes it; windows of two
     keyframes always keep one free); init_motion_px: a two-view initialisation drops the new points that
     reproject further than this from their track in a frame in between (movers along their epipolar line;
@@ -152,7 +155,8 @@ class Tracker:
                  max_step_factor: float = 6.0, reinit_after: int = 3, min_map_points: int = 80,
                  ego_guess: str = "ransac", ego_ransac_px: float = 1.0, pose_mask_dilate_px: int = 4,
                  use_map_tracks: bool = True, triangulation_min_deg: float = 1.0, ba_anchor_px_per_m: float = 50.0,
-                 triangulate_every_frame: bool = False, render_fill_below: float = 0.3, ba_fixed_monocular: int = 1,
+                 triangulate_every_frame: bool = False, render_fill_below: float = 0.0,
+                 render_fill_tolerance: float = 0.05, point_fill_levels: int = 4, ba_fixed_monocular: int = 1,
                  init_motion_px: float = 0.0, seed: int = 0) -> None:
         if ba_window < 2:
             raise ConfigError(f"tracking.ba_window={ba_window} must be >= 2 keyframes (4 by default)")
@@ -176,6 +180,7 @@ class Tracker:
         self.use_map_tracks, self.triangulation_min_deg = use_map_tracks, triangulation_min_deg
         self.triangulate_every_frame = triangulate_every_frame
         self.ba_anchor_px_per_m, self.render_fill_below = ba_anchor_px_per_m, render_fill_below
+        self.render_fill_tolerance, self.point_fill_levels = render_fill_tolerance, point_fill_levels
         self.ba_fixed_monocular, self.init_motion_px = ba_fixed_monocular, init_motion_px
         self._rng = np.random.default_rng(seed)
         self._render_depth: RenderDepthFn | None = None
@@ -416,9 +421,9 @@ class Tracker:
 
     def _map_depth(self, T_wc: np.ndarray, intrinsics: Intrinsics) -> np.ndarray | None:
         """The tracker's own map seen from T_wc: splatted triangulated points; where they cover less than
-        `render_fill_below` of the view and a Gaussian map is attached, its rendered depth fills the holes (a
-        render costs far more than a splat, and its depth is least reliable at object rims). None before the map
-        has enough points or a render."""
+        `render_fill_below` of the view and a Gaussian map is attached, its rendered depth fills the holes if it
+        agrees with the points (a render costs far more than a splat, and an unconverged map's depth is off by
+        tens of percent). None before the map has enough points. (`_frame_depth` fills the holes near points.)"""
         points = self.tracks.world_points()
         scale = intrinsics.width / self.proc.width
         depth = None
@@ -426,11 +431,13 @@ class Tracker:
             depth = render_point_depth(points, T_wc, intrinsics.K, intrinsics.height, intrinsics.width,
                                        max(0, int(round(self.splat_px * scale))))
         coverage = float((depth > 0).mean()) if depth is not None else 0.0
-        if self._render_depth is not None and coverage < self.render_fill_below:
+        if self._render_depth is not None and depth is not None and coverage < self.render_fill_below:
             render = self._render_depth(T_wc, intrinsics)
             if render is not None:
                 render = np.where(np.isfinite(render), np.asarray(render, dtype=np.float32), 0).astype(np.float32)
-                depth = render if depth is None else np.where(depth > 0, depth, render).astype(np.float32)
+                render = checked_render_fill(depth, render, self.render_fill_tolerance)
+                if render is not None:
+                    depth = np.where(depth > 0, depth, render).astype(np.float32)
         return depth
 
     def _frame_depth(self, small: Frame, T_wc: np.ndarray) -> np.ndarray | None:
@@ -441,7 +448,11 @@ class Tracker:
         depth = np.asarray(depth, dtype=np.float32)
         if depth.shape != small.rgb.shape[:2]:
             depth = cv2.resize(depth, (self.proc.width, self.proc.height), interpolation=cv2.INTER_NEAREST)
-        return np.where(np.isfinite(depth), depth, 0).astype(np.float32)
+        depth = np.where(np.isfinite(depth), depth, 0).astype(np.float32)
+        if self._map_only:
+            # the map's own depth is sparse; a depth network aligns to the points themselves, not to this fill
+            depth = fill_holes_push_pull(depth, self.point_fill_levels)
+        return depth
 
     @staticmethod
     def _carry_probability(result, flow: np.ndarray) -> np.ndarray | None:
