@@ -10,19 +10,20 @@ synthetic:
   frames: 90
   gates:
     - {seq: synth_walking, name: fused+single_pass+map, variant: {mask: fused, pose: single_pass, depth: map},
-       ate_rmse_max_m: 0.15}     # measured 0.095 (monocular walking is the weakest case; see results/README.md)
+       ate_rmse_max_m: 0.05}     # measured 0.095; third session 0.015 (the point-filled map depth; the ceiling,
+                                 # 3x, leaves room for monocular's chaos: one seed's run swings 2-3x with rounding)
     - {seq: synth_walking, name: fused+single_pass+sensor, variant: {mask: fused, pose: single_pass, depth: sensor},
-       ate_rmse_max_m: 0.04}     # measured 0.021
+       ate_rmse_max_m: 0.04}     # measured 0.021; third session 0.019
     - {seq: synth_balloon, name: fused+single_pass+map, variant: {mask: fused, pose: single_pass, depth: map},
-       ate_rmse_max_m: 0.04}     # measured 0.017
+       ate_rmse_max_m: 0.04}     # measured 0.017; third session 0.015
     - {seq: synth_balloon, name: fused+iterative+map, variant: {mask: fused, pose: iterative, depth: map},
-       ate_rmse_max_m: 0.06}     # measured 0.027
+       ate_rmse_max_m: 0.06}     # measured 0.027; third session 0.015
     - {seq: synth_static, name: fused+single_pass+map, variant: {mask: fused, pose: single_pass, depth: map},
-       ate_rmse_max_m: 0.05}     # measured 0.023 (the control: masking must not hurt a static scene)
+       ate_rmse_max_m: 0.05}     # measured 0.023, third session 0.011 (the control: masking must not hurt a static scene)
   # ATE(variant) <= ratio_max x ATE(same variant with mask=none), on the same frames
   ratios:
     - {seq: synth_balloon, name: fused-vs-none+map, variant: {mask: fused, pose: single_pass, depth: map},
-       ratio_max: 0.5}           # measured 0.017 / 0.071 = 0.25
+       ratio_max: 0.5}           # measured 0.017 / 0.071 = 0.25; third session 0.015 / 0.064 = 0.23
 
 # real: `make test-slow`, only for sequences present under the data root. The ceiling of each sequence is
 # tolerance_factor x the paper's published keyframe ATE of `method` for it (conf/published/<table>.yaml), for the
