@@ -28,21 +28,24 @@ def _wait_for(predicate, timeout_s: float, proc: subprocess.Popen | None = None)
 
 def test_ctrl_c_saves_partial_trajectory_and_marks_it(tmp_path):
     out = tmp_path / "run"
+    # the slowest front end (Farneback flow, iterated pose: about 19 FPS here), so that the run is still tracking
+    # when Ctrl-C comes; the default one tracks the 150 frames in about 3 s
     proc = subprocess.Popen(
         [sys.executable, "bench.py", "seq.frames=300", "mapping.enabled=false", "save_figures=false",
+         "flow=farneback", "pose=iterative",
          f"records_dir={tmp_path / 'records'}", f"hydra.run.dir={out}"],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     # wait until the run is past its set-up (config written) and has tracked for a moment
     assert _wait_for(lambda: (out / "config.yaml").exists(), 300, proc), proc.communicate()[1][-2000:]
-    time.sleep(3.0)
+    time.sleep(2.0)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode != 0
     assert "partial" in stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["status"] == "partial"
-    assert 0 < metrics["frames"] < 300
+    assert 0 < metrics["frames"] < metrics["frames_in_sequence"]
     rows = [line for line in (out / "trajectory.txt").read_text().splitlines() if not line.startswith("#")]
     assert len(rows) == metrics["frames"]
     assert not list(out.glob("*.tmp*")), "a half-written file was left behind"
