@@ -38,6 +38,9 @@ class RunInterrupted(BaseException):
 
 @contextmanager
 def _sigterm_as_exception():
+    """Also makes SIGINT raise KeyboardInterrupt even when the process inherited it ignored (a run started as a
+    background job of a script: such shells start their jobs with SIGINT ignored, and Python then never installs
+    its Ctrl-C handler), so `kill -INT` saves the partial run there too."""
     def handler(signum, frame):  # noqa: ARG001 - signal handler signature
         raise RunInterrupted(f"signal {signum}")
 
@@ -46,10 +49,12 @@ def _sigterm_as_exception():
     except ValueError:  # not the main thread (e.g. a joblib worker thread): leave signals alone
         yield
         return
+    previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
 
 
 def variant_of(cfg: DictConfig) -> dict[str, str]:
