@@ -2,7 +2,7 @@
 name: fused
 threshold: 0.95        # posterior T above which an object is dynamic, in (0, 1)
 prior: 0.5             # P(M=1) of a candidate object
-stay: 0.95             # P(a moving object still moves in the next frame): the temporal filter
+stay: 0.99             # P(a moving object still moves in the next frame): the temporal filter (~3 s of motion at 30 Hz)
 flow_sharpness: 3.0    # Beta shape a of the flow cue's likelihood
 depth_sharpness: 3.0   # Beta shape a of the depth cue's likelihood
 flow_static_sharpness: 6.0    # Beta shape b of the flow cue's likelihood on static objects

@@ -21,7 +21,9 @@
    Objects persist, so the posterior is filtered over time (the prediction step of a two-state hidden Markov
    model): an object at least half of whose pixels were candidates in the previous frame takes as its prior
        P(M_t=1) = s p + p0 (1 - p),   p = the previous frame's posterior averaged over those pixels,
-   with s = `stay` the probability that a moving object is still moving one frame later and p0 = `prior`. The
+   with s = `stay` the probability that a moving object is still moving one frame later and p0 = `prior`
+   (s = 0.99: a mover keeps moving for 1/(1-s) = 100 frames, about 3 s at 30 Hz, on average; 0.95 expected it to
+   stop within a second and let the slow box flicker out: six-seed box IoU 0.434 vs 0.459 with 0.99). The
    transitions are asymmetric on purpose: a moving object is a physical thing that keeps moving, while a static
    candidate blob is flow noise with no identity to keep, so being judged static carries no memory (a
    symmetric model locks a mover out for good once a few weak frames - e.g. the two-view initialisation,
@@ -148,7 +150,7 @@ class FusedMask(MaskStrategy):
     flow: options of the flow cue (as conf/mask/flow.yaml); depth: options of the depth cue (conf/mask/depth.yaml).
     """
 
-    def __init__(self, threshold: float = 0.95, prior: float = 0.5, stay: float = 0.95,
+    def __init__(self, threshold: float = 0.95, prior: float = 0.5, stay: float = 0.99,
                  flow_sharpness: float = 3.0,
                  depth_sharpness: float = 3.0, flow_static_sharpness: float = 6.0,
                  depth_static_sharpness: float = 12.0, flow_miss: float = 0.2, depth_miss: float = 0.6, soft_factor: float = 0.6, objects: int | None = None,
