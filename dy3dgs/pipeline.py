@@ -37,10 +37,10 @@ class RunInterrupted(BaseException):
 
 
 @contextmanager
-def _sigterm_as_exception():
-    """Also makes SIGINT raise KeyboardInterrupt even when the process inherited it ignored (a run started as a
-    background job of a script: such shells start their jobs with SIGINT ignored, and Python then never installs
-    its Ctrl-C handler), so `kill -INT` saves the partial run there too."""
+def _interrupts_as_exceptions():
+    """For the duration: SIGTERM raises RunInterrupted, and SIGINT raises KeyboardInterrupt even when the process
+    inherited it ignored (a run started as a background job of a script: such shells start their jobs with SIGINT
+    ignored, and Python then never installs its Ctrl-C handler), so either saves the partial run."""
     def handler(signum, frame):  # noqa: ARG001 - signal handler signature
         raise RunInterrupted(f"signal {signum}")
 
@@ -181,7 +181,7 @@ def run(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     memory = PeakMemory()
     wall_start = time.perf_counter()
     try:
-        with memory, _sigterm_as_exception():
+        with memory, _interrupts_as_exceptions():
             _track_sequence(cfg, sequence, tracker, mapper, state, mask_scores)
             mapping_summary = mapper.finish() if mapper is not None else None
     except (KeyboardInterrupt, RunInterrupted) as exc:

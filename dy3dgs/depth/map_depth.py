@@ -79,12 +79,12 @@ def fill_holes_push_pull(depth: np.ndarray, levels: int) -> np.ndarray:
         if min(inv.shape) < 2:
             break
         size = ((inv.shape[1] + 1) // 2, (inv.shape[0] + 1) // 2)
-        # INTER_AREA averages each 2x2 block: pooled inverse-depth sum and pooled weight
-        pyramid.append((cv2.resize(inv * w, size, interpolation=cv2.INTER_AREA),
-                        cv2.resize(w, size, interpolation=cv2.INTER_AREA)))
-        inv_sum, w_sum = pyramid[-1]
-        pyramid[-1] = (np.where(w_sum > 0, inv_sum / np.maximum(w_sum, 1e-12), 0.0).astype(np.float32),
-                       (w_sum > 0).astype(np.float32))
+        # INTER_AREA averages each 2x2 block: the pooled inverse depth over the pooled weight is the mean of the
+        # known pixels under the block
+        inv_sum = cv2.resize(inv * w, size, interpolation=cv2.INTER_AREA)
+        w_sum = cv2.resize(w, size, interpolation=cv2.INTER_AREA)
+        pyramid.append((np.where(w_sum > 0, inv_sum / np.maximum(w_sum, 1e-12), 0.0).astype(np.float32),
+                        (w_sum > 0).astype(np.float32)))
     # pull: from the coarsest level down, each level's holes take the coarser estimate
     estimate, known_coarse = pyramid[-1]
     for inv, w in reversed(pyramid[:-1]):
