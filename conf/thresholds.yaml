@@ -11,7 +11,7 @@ synthetic:
   gates:
     - {seq: synth_walking, name: fused+single_pass+map, variant: {mask: fused, pose: single_pass, depth: map},
        ate_rmse_max_m: 0.05}     # measured 0.095; third session 0.015 (the point-filled map depth; the ceiling,
-                                 # 3x, leaves room for monocular's chaos: one seed's run swings 2-3x with rounding)
+                                 # 3x, leaves room for monocular's chaos: its ATE swings 2-3x between generator seeds)
     - {seq: synth_walking, name: fused+single_pass+sensor, variant: {mask: fused, pose: single_pass, depth: sensor},
        ate_rmse_max_m: 0.04}     # measured 0.021; third session 0.019
     - {seq: synth_balloon, name: fused+single_pass+map, variant: {mask: fused, pose: single_pass, depth: map},
