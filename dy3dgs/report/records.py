@@ -13,6 +13,10 @@ a failed run is a result (a tracking failure, "X" in the tables), not a reason t
 A record row is a flat-ish dict; nested dicts (`variant`, `provenance`) are flattened by `read_records` into
 columns `variant.mask`, `provenance.git_commit`, ... . The fields the table tools read are listed in
 `RECORD_FIELDS`.
+
+The records behind the committed tables are committed too, one JSON Lines file per experiment
+(`results/records/<experiment>.jsonl`, written by `python -m dy3dgs.report.records export RECORDS_DIR
+--experiment NAME`); `read_records` reads either form. `cell_identity` says which table cell a run is in.
 """
 
 from __future__ import annotations
@@ -39,14 +43,22 @@ from dy3dgs.errors import Dy3dgsError
 RECORD_FIELDS = {
     "run_id": "id of the run: its config hash (which includes `repeat`), or make_run_id(hash, repeat)",
     "config_hash": "config_hash() of the composed config, without volatile keys",
+    "cell_hash": "cell_identity() of the resolved config: '<row>-<sequence>', without repeat and seeds; runs with "
+                 "one cell_hash are one table cell",
     "repeat": "repeat index within the sweep cell (int)",
     "sequence_seed": "the generator seed of a synthetic sequence (seq.seed), None for recorded datasets",
+    "data_kind": "'real' (a recording) | 'synthetic' (our generator's frames, from its marker file); absent in "
+                 "old records: synth_* sequences count as synthetic, others as unknown (in no real table)",
     "status": "'ok' | 'failed' (tracking failure; 'X' in tables) | 'skipped', 'partial', ... = not complete",
     "error": "one-line error message of a failed run, else absent/None",
     "sequence": "sequence name as in conf/seq (tum_fr3_walking_xyz, bonn_balloon2, synth_walking, ...)",
-    "method": "optional row label in the tables; default built from the variant",
-    "variant": "dict mask, pose, flow, depth, loss, renderer -> chosen names (or flat variant_mask, ...)",
-    "frames": "frames tracked", "lost_frames": "frames whose tracking was lost",
+    "row_label": "optional row label in the tables; default built from the variant",
+    "variant": "dict mask, pose, flow, depth, loss, renderer, method -> chosen names (or flat variant_mask, ...); "
+               "variant.method: 'dy3dgs' (ours; the default, absent in old records) | 'dso' (the peer)",
+    "frames": "frames processed", "lost_frames": "frames whose tracking was lost",
+    "frames_tracked": "frames with a pose (written by peers; ours: frames - lost_frames)",
+    "frames_in_sequence": "frames the sequence has",
+    "timing_group": "id shared by runs timed side by side in one script (speed ratios compare only within one)",
     "ate_rmse_m": "ATE RMSE, all frames (m)", "ate_rmse_kf_m": "ATE RMSE, keyframes only (m)",
     "ate_alignment": "'sim3' | 'se3' | 'none'",
     "rpe_trans_m": "RPE translation RMSE (m, delta 1 frame)", "rpe_rot_deg": "RPE rotation RMSE (deg)",
@@ -143,6 +155,42 @@ def config_hash(cfg: Mapping[str, Any], exclude: Iterable[str] = VOLATILE_KEYS, 
     return hashlib.sha1(text.encode("utf-8")).hexdigest()[:length]
 
 
+# Keys of the top level that say which run of a cell this is, not what the cell computes.
+RUN_KEYS = ("repeat", "seed")
+# Keys of the `seq` group that pick the sequence (a table's column), as opposed to how it is read (frames,
+# stride, resize, ...: part of the row). `seed` is the generator seed: runs over several seeds are one cell.
+SEQUENCE_PICK_KEYS = ("name", "preset", "label", "path")
+# Settings of a run that change only where outputs go or what is drawn; the pipeline's run identity leaves them out
+# as well (dy3dgs.pipeline.NON_IDENTITY_KEYS).
+OUTPUT_ONLY_KEYS = VOLATILE_KEYS | {"bad_frames"}
+
+
+def cell_identity(resolved_cfg: Mapping[str, Any]) -> str:
+    """The table cell a run belongs to: '<row hash 12 hex>-<sequence hash 8 hex>'.
+
+    `resolved_cfg` is the run's whole config as a plain dict (`OmegaConf.to_container(cfg, resolve=True)`). The
+    hash leaves out `repeat` and `seed` (top level), the generator seed `seq.seed` and output-only keys at any
+    depth, so repeats and generator seeds of one configuration share a cell, and anything else that differs
+    (frame count, a typo'd `+maks=fused` key, a threshold) makes another. The row part also leaves out the keys
+    that pick the sequence (`seq.name/preset/label/path`; a path by its folder name only, so machines agree):
+    equal row parts on two sequences are one row of a table.
+    """
+    clean = _strip_volatile(resolved_cfg, OUTPUT_ONLY_KEYS)
+    for key in RUN_KEYS:
+        clean.pop(key, None)
+    seq = dict(clean.pop("seq", None) or {})
+    seq.pop("seed", None)
+    pick = {key: seq.pop(key) for key in SEQUENCE_PICK_KEYS if key in seq}
+    if isinstance(pick.get("path"), str):
+        pick["path"] = Path(pick["path"].rstrip("/")).name
+    return f"{config_hash({**clean, 'seq': seq})}-{config_hash(pick, length=8)}"
+
+
+def row_of_cell(cell_hash: str) -> str:
+    """The row part of a cell_identity() value (the configuration less the sequence)."""
+    return str(cell_hash).split("-", 1)[0]
+
+
 def make_run_id(config_hash_value: str, repeat: int = 0) -> str:
     """The id of one run of a sweep cell: '<config hash>-r<repeat>'."""
     return f"{config_hash_value}-r{int(repeat)}"
@@ -199,12 +247,8 @@ def _flatten(row: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return flat
 
 
-def read_records(records_dir: str | Path):
-    """All run records of `records_dir` as a pandas DataFrame, one row per run_id, nested dicts flattened
-    (`variant.mask`, `provenance.git_commit`, ...). Unparseable files are skipped with a warning; temp files of
-    writers still at work are ignored. An absent or empty folder gives an empty DataFrame."""
-    import pandas as pd
-
+def _record_files(records_dir: Path) -> list[dict]:
+    """The records of `records_dir/runs/*.json`, each with its run_id; unreadable files skipped with a warning."""
     rows = []
     runs = _runs_dir(records_dir)
     for path in sorted(runs.glob("*.json")) if runs.is_dir() else []:
@@ -213,24 +257,95 @@ def read_records(records_dir: str | Path):
         try:
             record = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, json.JSONDecodeError) as exc:
-            warnings.warn(f"skipping unreadable run record {path}: {exc}", stacklevel=2)
+            warnings.warn(f"skipping unreadable run record {path}: {exc}", stacklevel=3)
             continue
         if not isinstance(record, dict):
-            warnings.warn(f"skipping run record {path}: not a JSON object", stacklevel=2)
+            warnings.warn(f"skipping run record {path}: not a JSON object", stacklevel=3)
             continue
         record.setdefault("run_id", path.stem)
-        rows.append(_flatten(record))
-    frame = pd.DataFrame(rows)
+        rows.append(record)
+    return rows
+
+
+def read_jsonl(path: str | Path) -> list[dict]:
+    """The records of one exported JSON Lines file (one record per line). These files are committed data, so a
+    bad line is an error naming the file and line, not a warning."""
+    path = Path(path)
+    rows = []
+    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise RecordError(f"{path}:{number}: not a JSON record ({exc.msg}); re-export it with "
+                              "`python -m dy3dgs.report.records export`") from None
+        if not isinstance(record, dict) or not record.get("run_id"):
+            raise RecordError(f"{path}:{number}: a record must be a JSON object with a run_id")
+        rows.append(record)
+    return rows
+
+
+def raw_records(*sources: str | Path) -> list[dict]:
+    """The unflattened records of every source, in source order. A source is a records folder (its `runs/*.json`,
+    as runs write them), a `.jsonl` file, or a folder of `.jsonl` files (`results/records/`); a folder may be both.
+    Absent sources give nothing."""
+    rows: list[dict] = []
+    for source in sources:
+        source = Path(source)
+        if source.is_file():
+            rows += read_jsonl(source)
+        elif source.is_dir():
+            rows += _record_files(source)
+            for path in sorted(source.glob("*.jsonl")):
+                rows += read_jsonl(path)
+    return rows
+
+
+def read_records(*sources: str | Path):
+    """All run records of the `sources` (see raw_records) as a pandas DataFrame, one row per run_id (the last one
+    recorded wins), nested dicts flattened (`variant.mask`, `provenance.git_commit`, ...). Unparseable run files
+    are skipped with a warning; temp files of writers still at work are ignored. No records: an empty DataFrame."""
+    import pandas as pd
+
+    frame = pd.DataFrame([_flatten(record) for record in raw_records(*sources)])
     if frame.empty:
         return frame
-    # One row per run: a record file copied under another name must not count twice.
+    # One row per run: a record file copied under another name, or in a folder and its export, counts once.
     sort_key = "recorded_at" if "recorded_at" in frame else "run_id"
     frame = frame.sort_values(sort_key, kind="stable").drop_duplicates("run_id", keep="last")
     return frame.reset_index(drop=True)
 
 
+# Fields an export leaves out: where the run's folder was on the machine that made it (not in a clone).
+EXPORT_DROP = ("run_dir",)
+
+
+def _jsonl_line(record: Mapping[str, Any]) -> str:
+    clean = {k: v for k, v in _json_safe(record).items() if k not in EXPORT_DROP}
+    return json.dumps(clean, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def export_records(records_dir: str | Path, out_file: str | Path) -> tuple[Path, int]:
+    """Merge the complete records (ok or failed) of `records_dir/runs/` into the JSON Lines file `out_file`
+    (e.g. results/records/synthetic.jsonl): a run already in the file is replaced, others are kept; lines sorted
+    by run_id, keys sorted, so the file changes only where the runs do. Returns (file, records exported)."""
+    records_dir, out_file = Path(records_dir), Path(out_file)
+    if not _runs_dir(records_dir).is_dir():
+        raise RecordError(f"{records_dir} has no runs/ folder; pass the records_dir the runs wrote to "
+                          "(config `records_dir`, default ./records)")
+    new = [r for r in _record_files(records_dir) if r.get("status") in COMPLETE_STATUSES]
+    if not new:
+        raise RecordError(f"{records_dir}/runs has no complete (ok or failed) records to export")
+    merged = {r["run_id"]: r for r in (read_jsonl(out_file) if out_file.is_file() else [])}
+    merged.update({r["run_id"]: r for r in new})
+    text = "".join(_jsonl_line(merged[run_id]) + "\n" for run_id in sorted(merged))
+    return write_text_atomic(out_file, text), len(new)
+
+
 def write_runs_csv(records_dir: str | Path) -> Path:
-    """Regenerate `records_dir/runs.csv` (all records, one row each) atomically; returns its path."""
+    """Regenerate `records_dir/runs.csv` (the records of its runs/ folder, one row each) atomically; returns its
+    path."""
     frame = read_records(records_dir)
     return write_text_atomic(Path(records_dir) / "runs.csv", frame.to_csv(index=False))
 
@@ -293,3 +408,31 @@ def provenance(repo: str | Path | None = None) -> dict[str, Any]:
         "python": platform.python_version(),
         "torch": _torch_version(),
     }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m dy3dgs.report.records export RECORDS_DIR --experiment NAME [--out results/records]`."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m dy3dgs.report.records",
+                                     description="Export a local records folder into results/records/<NAME>.jsonl")
+    commands = parser.add_subparsers(dest="command", required=True)
+    export = commands.add_parser("export", help="merge the complete records of a folder into <out>/<NAME>.jsonl")
+    export.add_argument("records", help="records folder the runs wrote to (config `records_dir`)")
+    export.add_argument("--experiment", required=True, help="file name under --out, e.g. synthetic, peers")
+    export.add_argument("--out", default="results/records", help="folder of the committed records")
+    args = parser.parse_args(argv)
+    if not args.experiment or any(c in args.experiment for c in "/\\") or args.experiment.startswith("."):
+        print(f"error: --experiment {args.experiment!r} must be a plain name such as synthetic", file=sys.stderr)
+        return 2
+    try:
+        path, count = export_records(args.records, Path(args.out) / f"{args.experiment}.jsonl")
+    except RecordError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"exported {count} records from {args.records}/runs to {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -132,3 +132,57 @@ def test_provenance_fields():
     assert isinstance(info["dirty"], bool)
     assert info["device"]
     assert provenance(repo="/").get("git_commit") == "unknown"
+
+
+def _cfg(**seq):
+    return {"seq": {"name": "synthetic", "preset": "walking", "label": "synth_walking", "frames": 150, "seed": 0,
+                    "cache_dir": "/home/a/.cache", **seq},
+            "mask": {"name": "fused", "stay": 0.99}, "repeat": 0, "seed": 0, "records_dir": "records",
+            "save_figures": True, "bad_frames": "stop"}
+
+
+def test_cell_identity_groups_repeats_and_seeds_and_splits_anything_else():
+    base = records.cell_identity(_cfg())
+    again = _cfg(seed=4, cache_dir="/elsewhere")
+    again.update(repeat=2, seed=7, records_dir="/r2", save_figures=False)
+    assert records.cell_identity(again) == base  # repeats and generator seeds of one configuration: one cell
+    assert records.cell_identity(_cfg(frames=60)) != base  # a 60-frame run is another row
+    assert records.row_of_cell(records.cell_identity(_cfg(frames=60))) != records.row_of_cell(base)
+    typo = {**_cfg(), "maks": "fused"}  # `+maks=fused`: an unknown key still changes what was run
+    assert records.cell_identity(typo) != base
+    other_scene = records.cell_identity(_cfg(preset="box", label="synth_box"))
+    assert other_scene != base and records.row_of_cell(other_scene) == records.row_of_cell(base)
+    real_a = {**_cfg(), "seq": {"name": "bonn", "path": "/data/a/rgbd_bonn_balloon2", "label": "bonn_balloon2"}}
+    real_b = {**_cfg(), "seq": {"name": "bonn", "path": "/mnt/b/rgbd_bonn_balloon2/", "label": "bonn_balloon2"}}
+    assert records.cell_identity(real_a) == records.cell_identity(real_b)  # same data on two machines
+
+
+def test_export_writes_sorted_compact_lines_and_read_records_takes_them(tmp_path):
+    local = tmp_path / "records"
+    append_record(local, _row(mask="flow", ate=0.09, run_dir="/tmp/run1"))
+    append_record(local, _row(mask="fused", ate=0.05))
+    append_record(local, _row(mask="none", status="partial"))  # not a result: not exported
+    out = tmp_path / "results" / "records" / "synthetic.jsonl"
+    path, count = records.export_records(local, out)
+    assert (path, count) == (out, 2)
+    lines = out.read_text().splitlines()
+    assert [json.loads(line)["run_id"] for line in lines] == sorted(json.loads(line)["run_id"] for line in lines)
+    assert all("run_dir" not in json.loads(line) for line in lines) and ": " not in lines[0]
+    before = out.read_bytes()
+    records.export_records(local, out)
+    assert out.read_bytes() == before  # re-exporting the same runs changes nothing
+    frame = read_records(out.parent)
+    assert sorted(frame["variant.mask"]) == ["flow", "fused"]
+    both = read_records(out.parent, local)  # the committed records plus the local folder: each run once
+    assert len(both) == 3
+    (out.parent / "broken.jsonl").write_text('{"run_id": "a"}\n{oops\n')
+    with pytest.raises(RecordError, match=r"broken.jsonl:2"):
+        read_records(out.parent)
+
+
+def test_export_command_names_a_wrong_folder(tmp_path, capsys):
+    assert records.main(["export", str(tmp_path / "nowhere"), "--experiment", "x"]) == 2
+    assert "has no runs/ folder" in capsys.readouterr().err
+    append_record(tmp_path / "r", _row())
+    assert records.main(["export", str(tmp_path / "r"), "--experiment", "quick", "--out", str(tmp_path / "o")]) == 0
+    assert (tmp_path / "o" / "quick.jsonl").is_file()
