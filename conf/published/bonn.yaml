@@ -3,10 +3,11 @@
 # Source: Mingrui Li et al., "Dy3DGS-SLAM: Monocular 3D Gaussian Splatting SLAM for Dynamic Environments",
 # arXiv:2506.05965v1 (2025), TABLE I. Transcribed from a text copy of the paper (found with the project's
 # `search` tool); check against the PDF before quoting.
-# In that copy the NICE-SLAM, Co-SLAM and ESLAM rows are garbled for mv_box1, mv_box2 and Avg (cells merged
-# and shifted: "21.2 38.3", "31.9 70.0", "46.3 31.4", and NICE-SLAM's three cells empty), so those cells are
-# left null here rather than guessed. (Co-SLAM's cells would be 38.3, 70.0 with Avg 46.3 if the second value of
-# each merged pair is its own: that is what its Avg works out to, but it is not certain; read the PDF.)
+# In that text copy the NICE-SLAM, Co-SLAM and ESLAM cells of mv_box1, mv_box2 and Avg. come out merged and
+# shifted; the paper prints them as NICE-SLAM 21.2 / 31.9 / 44.1, Co-SLAM 38.3 / 70.0 / 46.3, ESLAM
+# 12.4 / 17.7 / 31.4 (mv_box1 / mv_box2 / Avg.), entered here as printed. Co-SLAM's and ESLAM's Avg. are the means
+# of their rows; NICE-SLAM's printed 44.1 is not (its six cells average 50.1): kept as printed, like the TUM
+# table's averages that differ from their rows.
 table: bonn
 title: "Tracking performance on Bonn RGB-D Dynamic (ATE RMSE [cm], keyframes)"
 source:
@@ -29,9 +30,9 @@ rows:
   - {method: "DynaSLAM", group: "Traditional SLAM methods", values: [3.0, 3.0, 6.1, 7.8, 4.9, 3.9], avg: 4.8}
   - {method: "ReFusion", group: "Traditional SLAM methods", values: [17.5, 25.4, 28.9, 46.3, 30.2, 17.9], avg: 27.7}
   - {method: "DytanVO", group: "Traditional SLAM methods", values: [6.3, 3.1, 3.5, 9.0, 5.5, 6.1], avg: 5.6}
-  - {method: "NICE-SLAM", group: "NeRF or 3DGS based SLAM methods", values: [80.3, 66.8, 54.9, 45.3, null, null], avg: null}
-  - {method: "Co-SLAM", group: "NeRF or 3DGS based SLAM methods", values: [28.8, 20.6, 61.0, 59.1, null, null], avg: null}
-  - {method: "ESLAM", group: "NeRF or 3DGS based SLAM methods", values: [22.6, 36.2, 48.0, 51.4, null, null], avg: null}
+  - {method: "NICE-SLAM", group: "NeRF or 3DGS based SLAM methods", values: [80.3, 66.8, 54.9, 45.3, 21.2, 31.9], avg: 44.1}
+  - {method: "Co-SLAM", group: "NeRF or 3DGS based SLAM methods", values: [28.8, 20.6, 61.0, 59.1, 38.3, 70.0], avg: 46.3}
+  - {method: "ESLAM", group: "NeRF or 3DGS based SLAM methods", values: [22.6, 36.2, 48.0, 51.4, 12.4, 17.7], avg: 31.4}
   - {method: "NID-SLAM", group: "NeRF or 3DGS based SLAM methods", values: [3.7, 2.8, 10.0, 14.7, 6.9, 4.2], avg: 7.1}
   - {method: "SplaTAM", group: "NeRF or 3DGS based SLAM methods", values: [231.9, 126.4, 27.8, 53.1, 63.7, 73.6], avg: 96.1}
   - {method: "Dy3DGS-SLAM", group: "NeRF or 3DGS based SLAM methods", input: monocular, values: [4.5, 1.9, 5.6, 6.4, 5.2, 3.8], avg: 4.5}

@@ -34,11 +34,27 @@ def test_spot_values_from_the_paper():
     assert speed["Dy3DGS-SLAM"]["tracking_fps"] == 17.0 and speed["DytanVO"]["mapping_ms_per_kf"] is None
 
 
+# Printed averages that are not the mean of their printed row (kept as printed; see the YAML's comment).
+BONN_AVG_AS_PRINTED = {"NICE-SLAM": (44.1, 50.07)}
+
+
 def test_bonn_printed_averages_match_their_rows():
     for row in load_published("bonn").rows:
         numbers = [v for v in row.values.values() if isinstance(v, float)]
-        if row.avg is not None:
-            assert sum(numbers) / len(numbers) == pytest.approx(row.avg, abs=0.07), row.method
+        assert len(numbers) == 6 and row.avg is not None, row.method  # every Bonn cell is printed in the paper
+        mean = sum(numbers) / len(numbers)
+        if row.method in BONN_AVG_AS_PRINTED:
+            assert (row.avg, round(mean, 2)) == BONN_AVG_AS_PRINTED[row.method]
+        else:
+            assert mean == pytest.approx(row.avg, abs=0.07), row.method
+
+
+def test_bonn_mv_box_cells_as_the_paper_prints_them():
+    bonn = {r.method: r for r in load_published("bonn").rows}
+    box1, box2 = "bonn_moving_nonobstructing_box", "bonn_moving_nonobstructing_box2"
+    printed = {"NICE-SLAM": (21.2, 31.9, 44.1), "Co-SLAM": (38.3, 70.0, 46.3), "ESLAM": (12.4, 17.7, 31.4)}
+    for method, cells in printed.items():
+        assert (bonn[method].values[box1], bonn[method].values[box2], bonn[method].avg) == cells, method
 
 
 def test_bad_published_yaml_is_one_clear_error(tmp_path):
