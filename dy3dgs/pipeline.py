@@ -274,6 +274,22 @@ def _trajectory_metrics(gt_traj: Trajectory | None, est: Trajectory, keyframe_ts
     return out
 
 
+def _ground_truth_free_metrics(gt_traj: Trajectory | None, est: Trajectory, tracker) -> dict[str, Any]:
+    """What a run on footage without ground truth reports: frames with a pose that were not lost,
+    re-initialisations, and (only there) the plane drift of the camera centres (dy3dgs.eval.drift)."""
+    from dy3dgs.eval.drift import DriftError, trajectory_plane_drift
+
+    out: dict[str, Any] = {"frames_tracked": len(est) - int(tracker.lost_frames),
+                           "reinitialisations": getattr(tracker, "reinitialisations", None)}
+    if gt_traj is None:
+        try:
+            out["plane_drift"] = trajectory_plane_drift(est.poses)
+        except DriftError as exc:
+            log.warning("plane drift not computed: %s", exc)
+            out["plane_drift"] = None
+    return out
+
+
 def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tracker, mapper, mapping_summary,
                    state: RunState, mask_scores: _MaskScoring, memory, wall_start: float, status: str,
                    error: str | None, wall_s: float | None = None) -> dict[str, Any]:
@@ -314,6 +330,7 @@ def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tr
         "cuda_mem_peak_mb": memory.cuda_peak_mb,
         "wall_s": wall_s,
         **_trajectory_metrics(ground_truth.trajectory, est, state.keyframe_timestamps, monocular),
+        **_ground_truth_free_metrics(ground_truth.trajectory, est, tracker),
         **mask_scores.summary(),
         "ground_truth_note": ground_truth.note,
     }
