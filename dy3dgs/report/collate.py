@@ -1,10 +1,15 @@
-"""From run records to table cells: canonical sequence names, row labels, repeats aggregated per cell.
+"""From run records to table cells: canonical sequence names, what data a run saw, rows of one configuration.
 
-`prepare_records(read_records(dir))` gives one row per run with the columns the tables and plots use:
-`sequence` (canonical: tum_fr3_walking_xyz, bonn_balloon2, shibuya_roadcrossing03, synth_walking, ...),
-`dataset` (tum | bonn | shibuya | synthetic | other), `status`, `variant_<axis>` for every axis, `method` (the
-row label), and the provenance columns. `aggregate(values, failed)` turns the repeats of one cell into a
-`Cell` (mean, sample std, number of runs, number of failures).
+`prepare_records(read_records(...))` gives one row per run with the columns the tables and plots use:
+`sequence` (canonical: tum_fr3_walking_xyz, bonn_balloon2, synth_walking, ...), `data_kind` (real | synthetic |
+unknown), `table_dataset` (the table a run belongs in: tum | bonn | shibuya | other for real recordings,
+synthetic for our generator's frames whatever their name, unknown for neither), `column` (the sequence, marked
+when it is a synthetic stand-in under a real sequence's name), `status`, `variant_<axis>` for every axis
+(`variant_method`: dy3dgs or a peer such as dso), `cell` / `row` (the configuration, from the record's
+`cell_hash`), `seed_key` (the generator seed, None for recordings) and the provenance columns.
+
+`assign_rows` gives every run its table row (one configuration) and label; `cells_by_row` turns the runs of one
+row on one sequence into a `Cell` (mean, sample std, runs, failures, the generator seeds it covers).
 """
 
 from __future__ import annotations
@@ -16,9 +21,16 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-VARIANT_AXES = ("mask", "pose", "flow", "depth", "loss", "renderer")
+from dy3dgs.report.records import row_of_cell
+
+VARIANT_AXES = ("method", "mask", "pose", "flow", "depth", "loss", "renderer")
+# The method axis: ours, or a peer run through the same harness. Old records have no method: ours.
+OURS = "dy3dgs"
+PEER_NAMES = {"dso": "DSO"}
 # Axes always named in a measured row's label; others only when they vary among the rows of a table.
 LABEL_AXES = ("mask", "pose")
+REAL, SYNTHETIC, UNKNOWN = "real", "synthetic", "unknown"
+STAND_IN = " (synthetic stand-in)"
 MEASURED_PREFIX = "Ours"
 
 # Statuses: "ok" counts, "failed" is a tracking failure ("X"); anything else (skipped, partial) is not a result.
@@ -75,49 +87,114 @@ def _variant_column(frame, axis: str):
     return None
 
 
+def data_kind_of(record_kind, sequence: str) -> str:
+    """'real' | 'synthetic' as the record says (the generator's marker, read when the run read its frames); for
+    records without the field, 'synthetic' for synth_* names and 'unknown' otherwise (never a real table)."""
+    if record_kind in (REAL, SYNTHETIC):
+        return record_kind
+    return SYNTHETIC if sequence.startswith("synth_") else UNKNOWN
+
+
+def _seed(value) -> int | None:
+    return None if value is None or value != value else int(value)
+
+
 def prepare_records(records):
     """Normalise a read_records() DataFrame for the tables (see the module docstring); returns a new frame."""
     import pandas as pd
 
     frame = records.copy()
     if frame.empty:
-        return pd.DataFrame(columns=["sequence", "dataset", "status", "method", *(f"variant_{a}" for a in VARIANT_AXES)])
+        return pd.DataFrame(columns=["sequence", "dataset", "data_kind", "table_dataset", "column", "status",
+                                     "cell", "row", "seed_key", *(f"variant_{a}" for a in VARIANT_AXES)])
     frame["sequence"] = frame["sequence"].map(canonical_sequence) if "sequence" in frame else "unknown"
     frame["dataset"] = frame["sequence"].map(dataset_of)
+    kinds = frame["data_kind"] if "data_kind" in frame else [None] * len(frame)
+    frame["data_kind"] = [data_kind_of(k, s) for k, s in zip(kinds, frame["sequence"])]
+    frame["table_dataset"] = [
+        SYNTHETIC if kind == SYNTHETIC else UNKNOWN if kind == UNKNOWN or dataset == "synthetic" else dataset
+        for kind, dataset in zip(frame["data_kind"], frame["dataset"])]
+    stand_in = (frame["data_kind"] == SYNTHETIC) & (frame["dataset"] != "synthetic")
+    frame["column"] = [s + STAND_IN if flag else s for s, flag in zip(frame["sequence"], stand_in)]
     frame["status"] = frame["status"].fillna("") if "status" in frame else OK
     for axis in VARIANT_AXES:
         column = _variant_column(frame, axis)
-        frame[f"variant_{axis}"] = column.fillna("?").astype(str) if column is not None else "?"
-    if "method" not in frame:
-        frame["method"] = None
+        default = OURS if axis == "method" else "?"
+        frame[f"variant_{axis}"] = column.fillna(default).astype(str) if column is not None else default
+    # One cell = one configuration less repeat and seeds (records.cell_identity). A record without a cell_hash
+    # cannot show that its runs share a configuration, so each is its own cell and row.
+    ids = frame["run_id"] if "run_id" in frame else pd.Series(range(len(frame)), index=frame.index).astype(str)
+    cells = frame["cell_hash"] if "cell_hash" in frame else pd.Series([None] * len(frame), index=frame.index)
+    frame["cell"] = [c if isinstance(c, str) and c else f"run:{i}" for c, i in zip(cells, ids)]
+    frame["row"] = [row_of_cell(c) if not c.startswith("run:") else c for c in frame["cell"]]
+    seeds = frame["sequence_seed"] if "sequence_seed" in frame else [None] * len(frame)
+    frame["seed_key"] = pd.Series([_seed(v) for v in seeds], index=frame.index, dtype=object)
+    if "row_label" not in frame:
+        frame["row_label"] = None
     return frame
 
 
-def label_rows(frame, always: Sequence[str] = LABEL_AXES, prefix: str = MEASURED_PREFIX):
-    """Row labels for the runs in `frame`: an explicit `method` where a record has one, else
-    'Ours (fused+single_pass)' naming the `always` axes plus any other axis that varies within `frame`
-    ('Ours (fused+single_pass, depth=sensor)'). Returns a Series aligned with `frame`."""
-    varying = [a for a in VARIANT_AXES if a not in always and frame[f"variant_{a}"].nunique() > 1]
+def _base_label(row, always: Sequence[str], varying: Sequence[str], prefix: str) -> str:
+    if isinstance(row.get("row_label"), str) and row["row_label"]:
+        return row["row_label"]
+    method = row["variant_method"]
+    if method != OURS:
+        return PEER_NAMES.get(method, method)
+    core = "+".join(str(row[f"variant_{a}"]) for a in always)
+    extra = ", ".join(f"{a}={row[f'variant_{a}']}" for a in varying)
+    return f"{prefix} ({core}{', ' + extra if extra else ''})"
 
-    def label(row) -> str:
-        if isinstance(row.get("method"), str) and row["method"]:
-            return row["method"]
-        core = "+".join(str(row[f"variant_{a}"]) for a in always)
-        extra = ", ".join(f"{a}={row[f'variant_{a}']}" for a in varying)
-        return f"{prefix} ({core}{', ' + extra if extra else ''})"
 
-    return frame.apply(label, axis=1) if len(frame) else frame.get("method")
+def assign_rows(frame, always: Sequence[str] = LABEL_AXES, prefix: str = MEASURED_PREFIX):
+    """`frame` with `_row` (the table row: one configuration) and `_label` (its name) for every run.
+
+    Runs share a row when their records' cell hashes share the row part (same configuration, any sequence).
+    Should two configurations meet on one sequence under one row part (only a sequence-picking setting differs),
+    the second becomes a row of its own. A label names the `always` axes plus any other axis that varies within
+    `frame` ('Ours (fused+single_pass, depth=sensor)'), or the record's `row_label`; rows that would share a label
+    (they differ in a setting no axis names, e.g. `seq.frames`) get the first 8 characters of their row hash
+    ('Ours (fused+single_pass) [config 1a2b3c4d]', the CSV's `cell_hash` column holds them whole)."""
+    work = frame.copy()
+    if work.empty:
+        return work.assign(_row=[], _label=[])
+    rows = list(work["row"])
+    for (_, _), group in work.groupby(["row", "column"], sort=False):
+        cells = list(dict.fromkeys(group["cell"]))
+        for extra in cells[1:]:
+            for index in group.index[group["cell"] == extra]:
+                rows[work.index.get_loc(index)] = f"{group['row'].iloc[0]}|{extra}"
+    work["_row"] = rows
+    varying = [a for a in VARIANT_AXES
+               if a not in always and a != "method" and work[f"variant_{a}"].nunique() > 1]
+    base = {}
+    for row_key, group in work.groupby("_row", sort=False):
+        base[row_key] = _base_label(group.iloc[0], always, varying, prefix)
+    shared = {label for label in base.values() if list(base.values()).count(label) > 1}
+    labels = {key: f"{label} [config {key.split('|')[-1].replace('run:', '')[:8]}]" if label in shared else label
+              for key, label in base.items()}
+    work["_label"] = work["_row"].map(labels)
+    return work
 
 
 @dataclass
 class Cell:
-    """One table cell over the repeats of a sweep cell. mean/std in the table's unit (std: sample standard
-    deviation, None for a single run); n = successful runs; failed = runs that failed (tracking failure)."""
+    """One table cell over the runs of one configuration on one sequence. mean/std in the table's unit (std:
+    sample standard deviation, None for a single run; mean of the successful runs); n = successful runs; failed =
+    runs that failed (tracking failure); seeds = the generator seeds the runs cover (None: a recording), so
+    `runs > len(seeds)` means repeats on the same data; measured = a cell of this repository's runs (published
+    cells carry no run counts)."""
 
     mean: float | None = None
     std: float | None = None
     n: int = 0
     failed: int = 0
+    seeds: tuple = ()
+    measured: bool = False
+    is_average: bool = False  # a row's Avg.: its `seeds` are the seeds of each averaged cell
+
+    @property
+    def runs(self) -> int:
+        return self.n + self.failed
 
     @property
     def is_failure(self) -> bool:
@@ -127,16 +204,36 @@ class Cell:
     def is_missing(self) -> bool:
         return self.n == 0 and self.failed == 0
 
+    @property
+    def rankable(self) -> bool:
+        """A number that may be ranked: measured, and no run of the cell failed."""
+        return self.measured and self.mean is not None and self.failed == 0 and math.isfinite(self.mean)
 
-def aggregate(values: Iterable[float | None], failed: int = 0) -> Cell:
-    """Cell from the metric of each successful run; None/NaN (the run has no such figure, e.g. no ground
-    truth) is left out, neither a value nor a failure. `failed` = runs that failed."""
+    def runs_note(self) -> str:
+        """'1 run', '3 repeats' (same data), '3 seeds' (one run per generator seed), '6 runs over 3 seeds'."""
+        if not self.measured or self.is_average or not self.runs:
+            return ""
+        data = len(self.seeds) or 1
+        if self.runs == 1:
+            return "1 run"
+        if data == 1:
+            return f"{self.runs} repeats"
+        return f"{data} seeds" if self.runs == data else f"{self.runs} runs over {data} seeds"
+
+
+def aggregate(values: Iterable[float | None], failed: int = 0, seeds: Iterable = (), measured: bool = False,
+              median: bool = False) -> Cell:
+    """Cell from the metric of each successful run (mean, or the median with `median`, e.g. for a peer that is
+    not deterministic); None/NaN (the run has no such figure, e.g. no ground truth) is left out, neither a value
+    nor a failure. `failed` = runs that failed; `seeds` = the generator seed of every run (None: a recording)."""
+    seed_set = tuple(sorted({_seed(s) for s in seeds}, key=lambda s: (s is None, s if s is not None else 0)))
     clean = [float(v) for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
     if not clean:
-        return Cell(n=0, failed=failed)
+        return Cell(n=0, failed=failed, seeds=seed_set, measured=measured)
     array = np.asarray(clean)
     std = float(array.std(ddof=1)) if len(array) > 1 else None
-    return Cell(mean=float(array.mean()), std=std, n=len(array), failed=failed)
+    centre = float(np.median(array)) if median else float(array.mean())
+    return Cell(mean=centre, std=std, n=len(array), failed=failed, seeds=seed_set, measured=measured)
 
 
 def _number(value) -> float | None:
@@ -145,29 +242,34 @@ def _number(value) -> float | None:
     return float(value)
 
 
-def cells_by_label(frame, labels, key_column: str, metric: str, scale: float = 1.0) -> dict[tuple[str, str], Cell]:
-    """{(label, key): Cell} over the runs of `frame` whose status is ok or failed, grouped by row label and by
-    `key_column` (e.g. sequence); `metric` is scaled by `scale` (e.g. 100 for m -> cm). A failed run counts as
-    a failure, and so does an ok run whose trajectory could not be evaluated (`evaluation_error`, e.g. no
+def is_unevaluable(run) -> bool:
+    """An ok run whose trajectory could not be evaluated (`evaluation_error`): a failure in the tables."""
+    return isinstance(run.get("evaluation_error"), str) and bool(run["evaluation_error"])
+
+
+def cells_by_row(frame, key_column: str, metric: str, scale: float = 1.0,
+                 median: bool = False) -> dict[tuple[str, str], Cell]:
+    """{(row, key): Cell} over the runs of an assign_rows() frame whose status is ok or failed, grouped by `_row`
+    and by `key_column` (e.g. column); `metric` is scaled by `scale` (e.g. 100 for m -> cm). A failed run counts
+    as a failure, and so does an ok run whose trajectory could not be evaluated (`evaluation_error`, e.g. no
     timestamp in common with the ground truth); an ok run without the metric otherwise is left out."""
     out: dict[tuple[str, str], Cell] = {}
     if frame.empty:
         return out
-    work = frame.assign(_label=labels)
-    work = work[work["status"].isin([OK, FAILED])]
-    for (label, key), group in work.groupby(["_label", key_column], sort=False):
+    work = frame[frame["status"].isin([OK, FAILED])]
+    for (row, key), group in work.groupby(["_row", key_column], sort=False):
         values, failed = [], int((group["status"] == FAILED).sum())
         for _, run in group[group["status"] == OK].iterrows():
             value = _number(run.get(metric))
-            if value is None and isinstance(run.get("evaluation_error"), str) and run["evaluation_error"]:
+            if value is None and is_unevaluable(run):
                 failed += 1
             values.append(None if value is None else value * scale)
-        out[(label, key)] = aggregate(values, failed=failed)
+        out[(row, key)] = aggregate(values, failed=failed, seeds=group["seed_key"], measured=True, median=median)
     return out
 
 
 def provenance_of(frame) -> dict[str, str]:
-    """Provenance of the runs behind one row: config hashes, git commits ('+dirty' when the checkout had
+    """Provenance of the runs behind one row: cell hashes, config hashes, git commits ('+dirty' when the checkout had
     uncommitted changes), devices ('cpu' or the GPU name), CPU models, dates (';'-joined, unique), number of runs."""
 
     def joined(column: str) -> str:
@@ -185,6 +287,7 @@ def provenance_of(frame) -> dict[str, str]:
                 # a run from a checkout with uncommitted changes is not fully reproducible from the commit alone
                 commits.add(f"{commit}+dirty" if is_dirty is True else commit)
     return {
+        "cell_hash": joined("cell_hash"),
         "config_hash": joined("config_hash"),
         "git_commit": ";".join(sorted(commits)),
         "device": joined("provenance.device"),

@@ -73,34 +73,42 @@ def plot_trajectory(gt: Trajectory, est: Trajectory, path: str | Path, align: st
 
 
 def plot_ate_bars(records, path: str | Path, metric: str = "ate_rmse_kf_m", title: str | None = None) -> Path:
-    """Grouped bars: one group per sequence, one bar per variant (mean over repeats, std as error bar), in cm;
-    cells whose runs all failed are marked X. `records` is a read_records() or prepare_records() DataFrame."""
+    """Grouped bars: one group per sequence, one bar per configuration (collate.assign_rows; mean over its runs,
+    sample std as error bar, cut at zero ATE), in cm; cells whose runs all failed are marked X, cells with some
+    failed runs "k/n X" above the bar. `records` is a read_records() or prepare_records() DataFrame."""
     from dy3dgs.report import collate
 
-    frame = records if "dataset" in records else collate.prepare_records(records)
-    labels = collate.label_rows(frame)
-    cells = collate.cells_by_label(frame, labels, "sequence", metric, 100.0)
-    sequences = sorted(set(frame["sequence"]), key=collate.sequence_sort_key)
-    variants = sorted(set(labels))
+    frame = records if "table_dataset" in records else collate.prepare_records(records)
+    work = collate.assign_rows(frame)
+    cells = collate.cells_by_row(work, "column", metric, 100.0)
+    sequences = sorted(set(work["column"]), key=collate.sequence_sort_key)
+    rows = sorted(dict.fromkeys(work["_row"]), key=lambda r: work.loc[work["_row"] == r, "_label"].iloc[0])
+    labels = {r: work.loc[work["_row"] == r, "_label"].iloc[0] for r in rows}
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(sequences) * max(1, len(variants)) ** 0.5 + 2), 4))
-    width = 0.8 / max(1, len(variants))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(sequences) * max(1, len(rows)) ** 0.5 + 2), 4))
+    width = 0.8 / max(1, len(rows))
     x = np.arange(len(sequences))
     tallest = max([c.mean + (c.std or 0) for c in cells.values() if c.mean is not None] or [1.0])
-    for k, variant in enumerate(variants):
+    for k, row in enumerate(rows):
         offsets = x - 0.4 + width * (k + 0.5)
-        means = [cells.get((variant, s)) for s in sequences]
-        heights = [c.mean if c is not None and c.mean is not None else 0.0 for c in means]
-        errors = [(c.std or 0.0) if c is not None and c.mean is not None else 0.0 for c in means]
+        row_cells = [cells.get((row, s)) for s in sequences]
+        heights = [c.mean if c is not None and c.mean is not None else 0.0 for c in row_cells]
+        # an ATE is never below zero: the lower bar stops at zero (asymmetric error bar)
+        upper = [(c.std or 0.0) if c is not None and c.mean is not None else 0.0 for c in row_cells]
+        lower = [min(e, h) for e, h in zip(upper, heights)]
         # single runs have no spread to show: no error bar rather than a zero-length one
-        ax.bar(offsets, heights, width, yerr=errors if any(errors) else None, capsize=2, label=variant)
-        for offset, cell in zip(offsets, means):
+        ax.bar(offsets, heights, width, yerr=[lower, upper] if any(upper) else None, capsize=2, label=labels[row])
+        for offset, cell, height in zip(offsets, row_cells, heights):
             if cell is not None and cell.is_failure:
                 ax.text(offset, 0.02 * tallest, "X", ha="center", va="bottom", color="red", fontweight="bold")
+            elif cell is not None and cell.failed:
+                ax.text(offset, height + 0.02 * tallest, f"{cell.failed}/{cell.runs} X", ha="center",
+                        va="bottom", color="red", fontsize=6)
     ax.set_xticks(x)
     ax.set_xticklabels([s.split("_", 1)[-1] for s in sequences], rotation=30, ha="right")
     ax.set_ylabel(f"ATE RMSE (cm, {'keyframes' if metric.endswith('_kf_m') else 'all frames'})")
-    ax.set_title(title or "ATE per sequence and variant", fontsize=10)
+    ax.set_ylim(bottom=0.0)
+    ax.set_title(title or "ATE per sequence and configuration", fontsize=10)
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     return _save(fig, path)

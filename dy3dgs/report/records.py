@@ -160,9 +160,10 @@ RUN_KEYS = ("repeat", "seed")
 # Keys of the `seq` group that pick the sequence (a table's column), as opposed to how it is read (frames,
 # stride, resize, ...: part of the row). `seed` is the generator seed: runs over several seeds are one cell.
 SEQUENCE_PICK_KEYS = ("name", "preset", "label", "path")
-# Settings of a run that change only where outputs go or what is drawn; the pipeline's run identity leaves them out
-# as well (dy3dgs.pipeline.NON_IDENTITY_KEYS).
-OUTPUT_ONLY_KEYS = VOLATILE_KEYS | {"bad_frames"}
+# Settings of a run that change only where outputs go or what is drawn (the pipeline's run identity leaves them out
+# as well, dy3dgs.pipeline.NON_IDENTITY_KEYS), which script timed it (`timing_group`), and where a peer's program
+# lies on this machine (`method.binary`): none of them changes what a cell computes.
+OUTPUT_ONLY_KEYS = VOLATILE_KEYS | {"bad_frames", "timing_group", "binary"}
 
 
 def cell_identity(resolved_cfg: Mapping[str, Any]) -> str:

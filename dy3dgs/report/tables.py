@@ -1,25 +1,30 @@
 """`make tables`: the paper's tables from the run records, as CSV, LaTeX (booktabs) and Markdown.
 
-    python -m dy3dgs.report.tables [--records DIR] [--out results] [--metric ate_rmse_kf_m] [--no-figures]
-                                   [--mask-strip-seq synth_walking]
+    python -m dy3dgs.report.tables [--records SRC ...] [--out results] [--metric ate_rmse_kf_m] [--figures]
 
-Tables (rows = methods, columns = sequences, plus Avg.): `tum`, `bonn` (ATE RMSE in cm; the paper's published
-rows beside the measured ones), `ablation` (the fusion ablation: rows = dynamic-mask strategy), `speed`
-(tracking FPS, mapping ms per keyframe, network update ms, memory), `synthetic` (our generated sequences, ATE
-and mask IoU) and `shibuya` when it has runs. Repeats of one cell give mean ± sample std (separate columns in
-the CSV); a cell whose runs all failed is "X" (tracking failure, as in the paper), a cell without runs "-".
-The best three values per column are marked: 1st \\textbf / **bold**, 2nd \\underline / <ins>underline</ins>,
-3rd \\textit / *italic* (ranked on the printed value, so equal printed values share a mark); the CSV has a
-`<column>_rank` column instead. Every measured row carries its provenance (config hash, git commit, device,
-date) as CSV columns and in the README. ATE follows the seed paper's protocol by default: keyframes only
-(`ate_rmse_kf_m`); the all-frames figures go to `*_allframes.*` beside them.
+The records are the committed ones (`results/records/*.jsonl`, the default) plus any local records folder named
+with --records (`make tables RECORDS=records`). Tables (rows = configurations, columns = sequences, plus Avg.):
+`tum`, `bonn` (ATE RMSE in cm; the paper's published rows beside the measured ones), `ablation` (the fusion
+ablation: rows = dynamic-mask strategy), `speed`, `synthetic` (our generated sequences, stand-ins under a real
+name included and labelled), `synthetic_mask_iou`, `shibuya` when it has runs, and `peers` (dy3dgs against DSO,
+see dy3dgs.report.peers). Real tables take runs on real recordings only (the record's `data_kind`).
+
+A row is one configuration (the records' `cell_hash`, records.cell_identity): repeats and generator seeds of it
+are one cell, shown as mean ± sample std with how many runs and whether they are repeats (same data) or seeds
+(different data). A cell whose runs all failed is "X"; one with some failed runs shows the mean of the others
+with "(k/n X)" and is not ranked; an Avg. over a cell with a failed run is no number. The best three measured
+values per column (among measured rows on the same generator seeds; published rows are shown, not ranked) are
+marked: 1st \\textbf / **bold**, 2nd \\underline / <ins>underline</ins>, 3rd \\textit / *italic* (ranked on the
+printed value); the CSV has a `<column>_rank` column instead. Every measured row carries its provenance (cell
+and config hashes, git commit, '+dirty' when made from a checkout with uncommitted changes, device, date).
+ATE follows the seed paper's protocol by default: keyframes only (`ate_rmse_kf_m`); all frames go to
+`*_allframes.*`. The output holds nothing but what the records hold, so the same records give the same bytes.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +33,9 @@ from dy3dgs.report import collate
 from dy3dgs.report.collate import Cell
 from dy3dgs.report.published import FAILURE, PublishedTable, available_tables, load_published
 from dy3dgs.report.records import read_records, write_bytes_atomic, write_runs_csv, write_text_atomic
+
+REPO = Path(__file__).resolve().parents[2]
+COMMITTED_RECORDS = REPO / "results" / "records"
 
 AVG = "avg"
 HIGHLIGHT_LATEX = {1: r"\textbf{%s}", 2: r"\underline{%s}", 3: r"\textit{%s}"}
@@ -61,16 +69,25 @@ class Table:
     rows: list[Row]
     decimals: int = 1
     notes: list[str] = field(default_factory=list)
+    fill: str = ""  # the command whose records fill the measured rows (said where there are none)
+    provenance: str = ""  # one line over the table's measured runs (commits, '+dirty', devices)
 
     def ranks(self) -> dict[tuple[int, str], int]:
-        """{(row index, column key): 1 | 2 | 3} for the best three printed values of each column."""
+        """{(row index, column key): 1 | 2 | 3} for the best three printed values of each column, among the
+        measured cells without a failed run that cover the same generator seeds as most such cells of the column
+        (same data); published rows and columns with fewer than two comparable cells are not ranked."""
         out: dict[tuple[int, str], int] = {}
         for column in self.columns:
-            printed = {}
-            for index, row in enumerate(self.rows):
-                cell = row.cells.get(column.key)
-                if cell is not None and cell.mean is not None and math.isfinite(cell.mean):
-                    printed[index] = round(cell.mean, self.decimals)
+            candidates = {index: row.cells[column.key] for index, row in enumerate(self.rows)
+                          if not row.published and column.key in row.cells and row.cells[column.key].rankable}
+            data = [repr(cell.seeds) for cell in candidates.values()]
+            if not data:
+                continue
+            common = max(sorted(set(data)), key=data.count)
+            printed = {index: round(cell.mean, self.decimals) for index, cell in candidates.items()
+                       if repr(cell.seeds) == common}
+            if len(printed) < 2:
+                continue
             best = sorted(set(printed.values()), reverse=column.higher_is_better)[:3]
             for index, value in printed.items():
                 if value in best:
@@ -103,80 +120,140 @@ def _published_rows(published: PublishedTable | None, keys: list[str]) -> list[R
 
 def _average(cells: list[Cell]) -> Cell:
     """Avg. of a measured row over the table's Avg. columns: the mean of its cell means when every column has
-    one; "X" when a column failed on every run; "-" when a column was not run (an Avg. over fewer sequences
-    would not compare with the others)."""
-    if any(c.is_failure for c in cells):
-        return Cell(failed=1)
+    one and no run failed; no number when a column had a failed run (X when one failed on every run, else
+    "(k/n X)" over the averaged runs); "-" when a column was not run (an Avg. over fewer sequences would not
+    compare with the others)."""
+    seeds = tuple(c.seeds for c in cells)
+    if any(c.failed for c in cells):
+        return Cell(n=0 if any(c.is_failure for c in cells) else sum(c.n for c in cells),
+                    failed=sum(c.failed for c in cells), seeds=seeds, measured=True, is_average=True)
     if not cells or any(c.mean is None for c in cells):
         return Cell()
-    return Cell(mean=float(sum(c.mean for c in cells) / len(cells)), n=len(cells))
+    return Cell(mean=float(sum(c.mean for c in cells) / len(cells)), n=sum(c.n for c in cells), seeds=seeds,
+                measured=True, is_average=True)
 
 
 def _short_header(sequence: str) -> str:
+    if sequence.endswith(collate.STAND_IN):  # a real sequence's name on generated frames: named in full
+        return sequence
     for prefix in ("tum_", "bonn_", "shibuya_", "synth_"):
         if sequence.startswith(prefix):
             return sequence[len(prefix):]
     return sequence
 
 
-def _measured_rows(frame, labels, keys: list[str], avg_keys: list[str], key_column: str, metric: str,
-                   scale: float) -> list[Row]:
-    cells = collate.cells_by_label(frame, labels, key_column, metric, scale)
+def _measured_rows(runs, keys: list[str], avg_keys: list[str], metric: str, scale: float,
+                   always=collate.LABEL_AXES) -> list[Row]:
+    """One row per configuration (collate.assign_rows) over the `keys` columns, with Avg. over `avg_keys`."""
+    work = collate.assign_rows(runs, always=always)
+    cells = collate.cells_by_row(work, "column", metric, scale)
     rows = []
-    for label in dict.fromkeys(labels):  # first-seen order
-        row_cells = {key: cells.get((label, key), Cell()) for key in keys}
+    for row_key, members in work.groupby("_row", sort=False):
+        row_cells = {key: cells.get((row_key, key), Cell()) for key in keys}
         if all(c.is_missing for c in row_cells.values()):
             continue
         row_cells[AVG] = _average([row_cells[k] for k in avg_keys])
-        rows.append(Row(method=label, group=MEASURED_GROUP, published=False, cells=row_cells,
-                        provenance=collate.provenance_of(frame[labels == label])))
+        rows.append(Row(method=members["_label"].iloc[0], group=MEASURED_GROUP, published=False, cells=row_cells,
+                        provenance=collate.provenance_of(members)))
     rows.sort(key=lambda r: r.method)
     return rows
+
+
+def provenance_line(runs) -> str:
+    """'N runs (k failed) at commit(s) ...; device(s) ...' over the complete runs of a table, saying when any was
+    made from a checkout with uncommitted changes; '' for no runs."""
+    runs = runs[runs["status"].isin([collate.OK, collate.FAILED])] if len(runs) else runs
+    if not len(runs):
+        return ""
+    info = collate.provenance_of(runs)
+    commits = info["git_commit"].split(";") if info["git_commit"] else []
+    failed = int((runs["status"] == collate.FAILED).sum())
+    text = (f"{len(runs)} runs{f' ({failed} failed)' if failed else ''} from commit(s) "
+            f"{', '.join(_short_commits(c) for c in commits) or 'unknown'}; device(s) {info['device'] or 'unknown'}")
+    if any(c.endswith("+dirty") for c in commits):
+        text += ("; runs marked +dirty were made from a checkout with uncommitted changes (the commit alone does not "
+                 "reproduce them)")
+    return text
+
+
+def _kind_notes(runs) -> list[str]:
+    stand_ins = sorted(set(runs.loc[runs["column"].str.endswith(collate.STAND_IN), "sequence"])) if len(runs) else []
+    if not stand_ins:
+        return []
+    return [f"Columns marked{collate.STAND_IN} ({', '.join(stand_ins)}): our generator's frames under a real "
+            "sequence's name (their records say `data_kind: synthetic`); they are not that recording."]
+
+
+FILL = {
+    "tum": "make ablation experiment=paper_tum",
+    "bonn": "make ablation experiment=paper_bonn",
+    "shibuya": "make ablation experiment=paper_shibuya",
+    "synthetic": "make ablation experiment=synthetic launcher=parallel",
+    "ablation": "make ablation experiment=synthetic launcher=parallel",
+    "speed": "make ablation experiment=paper_speed",
+}
+
+
+def _complete(frame):
+    """The runs that are results (ok or failed) on data whose kind is known."""
+    if not len(frame):
+        return frame
+    return frame[frame["status"].isin([collate.OK, collate.FAILED]) & (frame["table_dataset"] != collate.UNKNOWN)]
 
 
 def ate_table(frame, dataset: str, published: PublishedTable | None, metric: str, name: str, title: str,
               decimals: int = 1) -> Table:
     """Rows = methods (published first, then measured), columns = the dataset's sequences (the paper's columns
-    first, then any other sequence with runs), plus Avg.; ATE in cm. Measured Avg. is over the paper's columns
-    when the paper has this table, else over all columns."""
-    runs = frame[frame["dataset"] == dataset] if len(frame) else frame
+    first, then any other sequence with runs), plus Avg.; ATE in cm. Only runs whose data is `dataset` (real
+    recordings for tum/bonn/shibuya; our generator's frames, stand-ins included, for synthetic). Measured Avg. is
+    over the paper's columns when the paper has this table, else over all columns."""
+    runs = _complete(frame)
+    runs = runs[runs["table_dataset"] == dataset] if len(runs) else runs
     paper_keys = published.keys if published is not None else []
-    present = sorted(set(runs["sequence"]) - set(paper_keys), key=collate.sequence_sort_key) if len(runs) else []
+    present = sorted(set(runs["column"]) - set(paper_keys), key=collate.sequence_sort_key) if len(runs) else []
     keys = paper_keys + present
     headers = {c["sequence"]: c["paper"] for c in (published.columns if published is not None else [])}
     columns = [Column(k, headers.get(k, _short_header(k))) for k in keys] + [Column(AVG, "Avg.")]
     rows = _published_rows(published, keys)
     if len(runs):
-        labels = collate.label_rows(runs)
-        rows += _measured_rows(runs, labels, keys, paper_keys or keys, "sequence", metric, 100.0)
+        rows += _measured_rows(runs, keys, paper_keys or keys, metric, 100.0)
     notes = [f"ATE RMSE in cm ({'keyframes only' if metric.endswith('_kf_m') else 'all frames'}, "
              f"field `{metric}`); lower is better."]
+    if dataset != "synthetic":
+        notes.append("Measured rows: runs on the real recordings only (records with `data_kind: real`).")
     if published is not None:
-        notes.append(f"Published rows: {published.citation}, {published.source.get('table', '')}"
+        notes.append(f"Published rows (shown, not ranked): {published.citation}, {published.source.get('table', '')}"
                      f"{'' if metric.endswith('_kf_m') else ' (keyframes only, as the paper evaluates)'}.")
         notes += [f"Column {c['paper']}: {c['note']}." for c in published.columns if c.get("note")]
-    return Table(name=name, title=title, unit="cm", columns=columns, rows=rows, decimals=decimals, notes=notes)
+    notes += _kind_notes(runs)
+    return Table(name=name, title=title, unit="cm", columns=columns, rows=rows, decimals=decimals, notes=notes,
+                 fill=FILL.get(dataset, ""), provenance=provenance_line(runs))
 
 
 def ablation_table(frame, published: PublishedTable | None, metric: str) -> Table:
-    """The fusion ablation: rows = dynamic-mask strategy (crossed with any other axis that varies), columns =
-    every sequence with runs, plus Avg.; the paper's rows give only its Avg. (AirDOS-Shibuya)."""
-    keys = sorted(set(frame["sequence"]), key=collate.sequence_sort_key) if len(frame) else []
+    """The fusion ablation: rows = our dynamic-mask strategies (crossed with any other axis that varies), columns
+    = every sequence with runs of ours (synthetic and real, stand-ins labelled), plus Avg.; the paper's rows give
+    only its Avg. (AirDOS-Shibuya)."""
+    runs = _complete(frame)
+    runs = runs[runs["variant_method"] == collate.OURS] if len(runs) else runs
+    keys = sorted(set(runs["column"]), key=collate.sequence_sort_key) if len(runs) else []
     columns = [Column(k, k) for k in keys] + [Column(AVG, "Avg.")]
     rows = _published_rows(published, keys)
-    if len(frame):
+    if len(runs):
         mask_order = {"none": 0, "flow": 1, "depth": 2, "fused": 3}
-        runs = frame.assign(_order=frame["variant_mask"].map(lambda m: mask_order.get(m, 9)))
-        runs = runs.sort_values(["_order", "variant_mask"], kind="stable")
-        labels = collate.label_rows(runs, always=("mask",))
-        measured = _measured_rows(runs, labels, keys, keys, "sequence", metric, 100.0)
-        order = {label: i for i, label in enumerate(dict.fromkeys(labels))}
-        rows += sorted(measured, key=lambda r: order[r.method])
+        measured = _measured_rows(runs, keys, keys, metric, 100.0, always=("mask",))
+        rows += sorted(measured, key=lambda r: (mask_order.get(r.method.split("(")[-1].split(",")[0].rstrip(")"), 9),
+                                                r.method))
     notes = [f"ATE RMSE in cm (field `{metric}`) per dynamic-mask strategy; lower is better."]
     if published is not None:
-        notes.append(f"Published rows: {published.citation}, {published.source.get('table', '')} "
+        notes.append(f"Published rows (shown, not ranked): {published.citation}, {published.source.get('table', '')} "
                      "(average over five AirDOS-Shibuya scenes, five runs each).")
-    return Table(name="ablation", title="Fusion mask ablation", unit="cm", columns=columns, rows=rows, notes=notes)
+    if len(runs) and ((runs["variant_mask"] == "depth") & (runs["variant_depth"] != "sensor")).any():
+        notes.append("`mask=depth` without sensor depth (depth=map) has no depth cue from a network: in monocular "
+                     "runs it is the static-world baseline, not the paper's depth mask.")
+    notes += _kind_notes(runs)
+    return Table(name="ablation", title="Fusion mask ablation", unit="cm", columns=columns, rows=rows, notes=notes,
+                 fill=FILL["ablation"], provenance=provenance_line(runs))
 
 
 SPEED_COLUMNS = (
@@ -190,48 +267,53 @@ SPEED_COLUMNS = (
 
 
 def speed_table(frame, published: PublishedTable | None) -> Table:
-    """Rows = (variant, dataset, device) over all their successful runs; columns = speed and memory fields."""
+    """Rows = (configuration, data, device) over all their successful runs; columns = speed and memory fields."""
     keys = [c.key for c in SPEED_COLUMNS]
     rows = _published_rows(published, keys)
     for row in rows:
         row.cells.pop(AVG, None)
-    runs = frame[frame["status"] == collate.OK] if len(frame) else frame
+    runs = _complete(frame)
+    runs = runs[runs["status"] == collate.OK] if len(runs) else runs
     if len(runs):
-        labels = collate.label_rows(runs)
-        device = runs["provenance.device"].fillna("?") if "provenance.device" in runs else "?"
-        groups = labels + " on " + runs["dataset"] + " [" + device + "]"
-        for label in sorted(dict.fromkeys(groups)):
-            members = runs[groups == label]
+        work = collate.assign_rows(runs)
+        device = work["provenance.device"].fillna("?") if "provenance.device" in work else "?"
+        work["_speed_row"] = work["_label"] + " on " + work["table_dataset"] + " [" + device + "]"
+        for label in sorted(dict.fromkeys(work["_speed_row"])):
+            members = work[work["_speed_row"] == label]
             cells = {}
             for key in keys:
                 values = members[key].tolist() if key in members else []
-                cell = collate.aggregate(v for v in values if v is not None and not _isnan(v))
+                cell = collate.aggregate([v for v in values if v is not None and not _isnan(v)],
+                                         seeds=members["seed_key"], measured=True)
+                # same data for the ranks: the same dataset, device and seeds
+                cell.seeds = (label.split(" on ", 1)[1], cell.seeds)
                 cells[key] = cell if cell.n else Cell()
             rows.append(Row(method=label, group=MEASURED_GROUP, published=False, cells=cells,
                             provenance=collate.provenance_of(members)))
-    notes = ["Mean ± std over the successful runs of each variant on each dataset and device. Mapping: ms per "
-             "keyframe; network update: ms per frame in the pose/mask updates; GPU memory: CUDA peak allocated; "
-             "Peak RSS: process resident high-water mark."]
+    notes = ["Mean ± std over the successful runs of each configuration on each kind of data and device; ranked "
+             "only among rows on the same data and device. Mapping: ms per keyframe; network update: ms per frame "
+             "in the pose/mask updates; GPU memory: CUDA peak allocated; Peak RSS: process resident high-water mark."]
     if published is not None:
-        notes.append(f"Published rows: {published.citation}, {published.source.get('table', '')}; measured by the "
-                     "paper's authors on AirDOS-Shibuya with an RTX 3090 Ti (their memory column is printed "
-                     "as MB).")
+        notes.append(f"Published rows (shown, not ranked): {published.citation}, {published.source.get('table', '')}; "
+                     "measured by the paper's authors on AirDOS-Shibuya with an RTX 3090 Ti (their memory column is "
+                     "printed as MB).")
     return Table(name="speed", title="Operating speed and memory", unit="", columns=list(SPEED_COLUMNS),
-                 rows=rows, notes=notes)
+                 rows=rows, notes=notes, fill=FILL["speed"], provenance=provenance_line(runs))
 
 
 def mask_iou_table(frame) -> Table:
-    """Dynamic-mask IoU against ground-truth masks (synthetic sequences), rows = variants; higher is better."""
-    runs = frame[frame["dataset"] == "synthetic"] if len(frame) else frame
-    keys = sorted(set(runs["sequence"]), key=collate.sequence_sort_key) if len(runs) else []
+    """Dynamic-mask IoU against ground-truth masks (synthetic sequences), rows = our configurations."""
+    runs = _complete(frame)
+    runs = runs[(runs["table_dataset"] == "synthetic") & (runs["variant_method"] == collate.OURS)] \
+        if len(runs) else runs
+    keys = sorted(set(runs["column"]), key=collate.sequence_sort_key) if len(runs) else []
     columns = [Column(k, _short_header(k), higher_is_better=True) for k in keys]
     columns.append(Column(AVG, "Avg.", higher_is_better=True))
     rows = []
     if len(runs) and "mask_iou" in runs:
-        labels = collate.label_rows(runs)
-        rows = _measured_rows(runs, labels, keys, keys, "sequence", "mask_iou", 1.0)
+        rows = _measured_rows(runs, keys, keys, "mask_iou", 1.0)
     return Table(name="synthetic_mask_iou", title="Dynamic-mask IoU on synthetic sequences", unit="",
-                 columns=columns, rows=rows, decimals=3,
+                 columns=columns, rows=rows, decimals=3, fill=FILL["synthetic"], provenance=provenance_line(runs),
                  notes=["IoU of the estimated dynamic mask with the generator's ground-truth mask, pixel counts "
                         "summed over frames; higher is better."])
 
@@ -243,25 +325,30 @@ def _isnan(value) -> bool:
 # --------------------------------------------------------------------------------------------------- rendering
 
 def format_cell(cell: Cell | None, decimals: int, pm: str = "±") -> str:
-    """'5.8', '5.8 ± 0.3', '5.8 ± 0.3 (1/3 X)', 'X' (all runs failed) or '-' (no runs)."""
+    """'5.8' (published), '5.8 ± 0.3 (3 seeds)', '5.8 (1 run)', '5.8 ± 0.3 (3 seeds, 1/3 X)', '(1/15 X)' (an
+    Avg. over a failed run: no number), 'X' (all runs failed) or '-' (no runs)."""
     if cell is None or cell.is_missing:
         return "-"
     if cell.is_failure:
         return "X"
+    parts = [note for note in (cell.runs_note(),) if note]
+    if cell.failed:
+        parts.append(f"{cell.failed}/{cell.runs} X")
+    if cell.mean is None:
+        return f"({', '.join(parts)})"
     text = f"{cell.mean:.{decimals}f}"
     if cell.std is not None:
         text += f" {pm} {cell.std:.{decimals}f}"
-    if cell.failed:
-        text += f" ({cell.failed}/{cell.n + cell.failed} X)"
-    return text
+    return text + (f" ({', '.join(parts)})" if parts else "")
 
 
-PROVENANCE_KEYS = ("config_hash", "git_commit", "device", "cpu", "date", "runs")
+PROVENANCE_KEYS = ("cell_hash", "config_hash", "git_commit", "device", "cpu", "date", "runs")
 
 
 def to_csv(table: Table) -> str:
-    """One line per row: method, group, kind, source, then per column <key>_mean ('X' failure, '-' missing),
-    <key>_std, <key>_n, <key>_failed, <key>_rank, then the provenance columns."""
+    """One line per row: method, group, kind, source, then per column <key>_mean ('X' failure or an Avg. that is
+    no number, '-' missing), <key>_std, <key>_n (successful runs), <key>_failed, <key>_seeds (generator seeds the
+    runs cover, ';'-joined, '-' for a recording), <key>_rank, then the provenance columns."""
     import pandas as pd
 
     ranks = table.ranks()
@@ -271,16 +358,25 @@ def to_csv(table: Table) -> str:
                 "source": row.source}
         for column in table.columns:
             cell = row.cells.get(column.key) or Cell()
-            mean = "X" if cell.is_failure else ("-" if cell.is_missing else round(cell.mean, 6))
+            if cell.is_missing:
+                mean = "-"
+            elif cell.mean is None:
+                mean = "X"
+            else:
+                mean = round(cell.mean, 6)
             line[f"{column.key}_mean"] = mean
             line[f"{column.key}_std"] = "" if cell.std is None else round(cell.std, 6)
             line[f"{column.key}_n"] = cell.n
             line[f"{column.key}_failed"] = cell.failed
+            line[f"{column.key}_seeds"] = "" if cell.is_average or not cell.measured else \
+                ";".join("-" if s is None else str(s) for s in cell.seeds)
             line[f"{column.key}_rank"] = ranks.get((index, column.key), "")
         for key in PROVENANCE_KEYS:
             line[key] = row.provenance.get(key, "")
         lines.append(line)
-    return pd.DataFrame(lines).to_csv(index=False)
+    if not lines:
+        return ",".join(["method", "group", "kind", "source"]) + "\n"
+    return pd.DataFrame(lines).to_csv(index=False, lineterminator="\n")
 
 
 _LATEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",
@@ -326,9 +422,14 @@ def to_latex(table: Table) -> str:
                 rank = ranks.get((index, column.key))
                 cells.append(HIGHLIGHT_LATEX[rank] % text if rank else text)
             lines.append(latex_escape(row.method) + " & " + " & ".join(cells) + r" \\")
-    if not table.rows:
-        lines.append(rf"\multicolumn{{{width}}}{{l}}{{no runs recorded yet}} \\")
-    lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}", ""]
+    if not any(not row.published for row in table.rows):
+        if table.rows:
+            lines.append(r"\midrule")
+        lines.append(rf"\multicolumn{{{width}}}{{l}}{{{latex_escape(_no_runs(table))}}} \\")
+    lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
+    if table.provenance:
+        lines.append(f"% measured: {table.provenance}")
+    lines.append("")
     return "\n".join(lines)
 
 
@@ -349,6 +450,16 @@ def _short_commits(joined: str) -> str:
     return ";".join(c[:12] + ("+dirty" if c.endswith("+dirty") else "") for c in joined.split(";") if c)
 
 
+def _no_runs(table: Table) -> str:
+    """The line that stands for the measured rows of a table the committed records do not fill."""
+    text = "no measured runs in the records yet"
+    if table.fill:
+        experiment = table.fill.split("experiment=", 1)[1].split()[0]
+        text += (f"; `{table.fill}`, then `make export-records RECORDS=records EXPERIMENT={experiment}` and "
+                 "`make tables` fill them")
+    return text
+
+
 def to_markdown(table: Table) -> str:
     """A GitHub-Markdown table: group rows in italics, best three marked, provenance of measured rows below."""
     ranks = table.ranks()
@@ -363,14 +474,16 @@ def to_markdown(table: Table) -> str:
                 rank = ranks.get((index, column.key))
                 cells.append(HIGHLIGHT_MARKDOWN[rank] % text if rank else text)
             lines.append(f"| {_md_escape(row.method)} | " + " | ".join(cells) + " |")
-    if not table.rows:
-        lines.append("| no runs recorded yet |" + " |" * len(table.columns))
     measured = [row for row in table.rows if not row.published]
+    if not measured:
+        lines += ["", _no_runs(table) + "."]
+    if table.provenance:
+        lines += ["", f"Measured: {table.provenance}."]
     if measured:
-        lines += ["", "| Measured row | config hash | git commit | device | date | runs |", "|---|---|---|---|---|---|"]
+        lines += ["", "| Measured row | cell hash | git commit | device | date | runs |", "|---|---|---|---|---|---|"]
         for row in measured:
             p = row.provenance
-            lines.append(f"| {_md_escape(row.method)} | {_few(p.get('config_hash', ''))} | "
+            lines.append(f"| {_md_escape(row.method)} | {_few(p.get('cell_hash', '')) or '(none recorded)'} | "
                          f"{_few(_short_commits(p.get('git_commit', '')))} | "
                          f"{_md_escape(p.get('device', ''))} | {p.get('date', '')} | {p.get('runs', '')} |")
     return "\n".join(lines) + "\n"
@@ -382,9 +495,15 @@ def _load(name: str) -> PublishedTable | None:
     return load_published(name) if name in available_tables() else None
 
 
-def build_tables(records_dir: str | Path, metric: str = "ate_rmse_kf_m") -> list[Table]:
-    """Every table, in README order, from the records in `records_dir`."""
-    frame = collate.prepare_records(read_records(records_dir))
+def _frame(sources):
+    return collate.prepare_records(read_records(*sources))
+
+
+def build_tables(sources, metric: str = "ate_rmse_kf_m", frame=None) -> list[Table]:
+    """Every table, in README order, from the records of `sources` (a records folder, a .jsonl file or a folder
+    of them, or a list of these; see records.raw_records), or from an already prepared `frame`."""
+    if frame is None:
+        frame = _frame([sources] if isinstance(sources, (str, Path)) else sources)
     tables = [
         ate_table(frame, "tum", _load("tum"), metric, "tum", "Tracking on TUM RGB-D dynamic sequences"),
         ate_table(frame, "bonn", _load("bonn"), metric, "bonn", "Tracking on Bonn RGB-D Dynamic"),
@@ -394,25 +513,27 @@ def build_tables(records_dir: str | Path, metric: str = "ate_rmse_kf_m") -> list
                   decimals=2),
         mask_iou_table(frame),
     ]
-    if len(frame) and (frame["dataset"] == "shibuya").any():
+    if len(frame) and (frame["table_dataset"] == "shibuya").any():
         tables.insert(2, ate_table(frame, "shibuya", None, metric, "shibuya", "Tracking on AirDOS-Shibuya"))
     return tables
 
 
 def _write_figures(frame, out: Path, metric: str) -> list[str]:
-    """ATE bar charts per dataset and the latest trajectory plot per sequence (from its run folder)."""
+    """ATE bar charts per table dataset and the latest trajectory plot per sequence (from its run folder, where
+    that folder is on this machine)."""
     from dy3dgs.report.plots import plot_ate_bars
 
     figures = []
+    frame = _complete(frame)
     for dataset in ("tum", "bonn", "shibuya", "synthetic"):
-        runs = frame[frame["dataset"] == dataset]
+        runs = frame[frame["table_dataset"] == dataset] if len(frame) else frame
         if len(runs) and metric in runs and runs[metric].notna().any():
             path = out / "figures" / f"ate_{dataset}.png"
-            plot_ate_bars(runs, path, metric=metric, title=f"ATE per sequence and variant ({dataset})")
+            plot_ate_bars(runs, path, metric=metric, title=f"ATE per sequence and configuration ({dataset})")
             figures.append(str(path.relative_to(out)))
     ok = frame[frame["status"] == collate.OK] if len(frame) else frame
     if len(ok) and "run_dir" in ok:
-        latest = ok.sort_values("recorded_at" if "recorded_at" in ok else "run_id").groupby("sequence").tail(1)
+        latest = ok.sort_values("recorded_at" if "recorded_at" in ok else "run_id").groupby("column").tail(1)
         for _, run in latest.iterrows():
             source = Path(str(run["run_dir"])) / "trajectory.png"
             if source.is_file():
@@ -422,90 +543,124 @@ def _write_figures(frame, out: Path, metric: str) -> list[str]:
     return figures
 
 
-def readme(tables: list[Table], figures: list[str], records_dir: Path) -> str:
+def display_source(source: str | Path) -> str:
+    """A records source as the README names it: relative to the repository when it lies inside it."""
+    try:
+        return Path(source).resolve().relative_to(REPO).as_posix()
+    except ValueError:
+        return str(source)
+
+
+def _sources_line(frame, sources) -> str:
+    files = []
+    for source in sources:
+        path = Path(source)
+        if path.is_dir():
+            files += [display_source(f) for f in sorted(path.glob("*.jsonl"))]
+            if (path / "runs").is_dir():
+                files.append(f"{display_source(path)}/runs/")
+        elif path.is_file():
+            files.append(display_source(path))
+    named = ", ".join(f"`{f}`" for f in files) or "none (`results/records/` holds no records yet)"
+    return f"Records: {len(frame)} runs from {named}."
+
+
+def _unknown_line(frame) -> list[str]:
+    unknown = frame[frame["table_dataset"] == collate.UNKNOWN] if len(frame) else frame
+    if not len(unknown):
+        return []
+    names = ", ".join(sorted(set(unknown["sequence"])))
+    return [f"{len(unknown)} runs ({names}) are in no table: their records do not say whether the frames were a "
+            "real recording or our generator's (`data_kind`), and the name is not a synth_* one; rerun them.", ""]
+
+
+def readme(tables: list[Table], figures: list[str], frame, sources, peer_markdown: str) -> str:
+    """results/README.md: how to read the tables, where the records are, every table, the peer table."""
     lines = [
         "# Results",
         "",
-        f"Generated by `make tables` (`python -m dy3dgs.report.tables`) from the run records in `{records_dir}`; "
-        "do not edit by hand. Each table is also in this folder as `<name>.csv` (mean and std in separate "
-        "columns, ranks, provenance) and `<name>.tex` (booktabs).",
+        "Generated by `make tables` (`python -m dy3dgs.report.tables`) from the committed run records; do not edit "
+        "by hand. Each table is also in this folder as `<name>.csv` (mean and std in separate columns, runs, "
+        "generator seeds, ranks, provenance) and `<name>.tex` (booktabs). `make tables RECORDS=records` adds a "
+        "local records folder; `make export-records RECORDS=records EXPERIMENT=<name>` commits its runs as "
+        "`results/records/<name>.jsonl`, from which a fresh clone's `make tables` gives these files byte for byte.",
         "",
-        "Marks: best value per column **bold**, second <ins>underlined</ins>, third *italic* (ranked on the printed "
-        "value). `X`: tracking failure (every run of the cell failed, or its trajectory could not be evaluated: "
-        "no timestamps in common with the ground truth, or a degenerate alignment such as a monocular run that "
-        "never initialised; `(k/n X)` when k of n runs did); `-`: not available. Repeats: mean ± sample standard deviation. Rows marked *(published)* are the seed paper's "
-        "figures as printed (see `conf/published/`), measured on other hardware; all other rows were measured "
-        "here, with their provenance below each table.",
+        _sources_line(frame, sources),
+        "",
+        *_unknown_line(frame),
+        "How to read a cell: mean ± sample standard deviation over the runs of one configuration (a row is one "
+        "configuration: its records share a cell hash), with how many runs and whether they are *repeats* (the "
+        "same data) or *seeds* (one run per generator seed, different data). `X`: tracking failure (every run of "
+        "the cell failed, or its trajectory could not be evaluated); `(k/n X)`: k of the cell's n runs failed, the "
+        "mean is over the others and the cell is not ranked; an Avg. over such a cell is no number; `-`: not "
+        "available. Marks: best measured value per column **bold**, second <ins>underlined</ins>, third *italic*, "
+        "ranked on the printed value among the measured cells without a failed run on the same generator seeds. "
+        "Rows marked *(published)* are the seed paper's figures as printed (see `conf/published/`), measured on "
+        "other data and hardware: shown, not ranked. Measured rows carry their provenance below each table; "
+        "`+dirty` marks runs made from a checkout with uncommitted changes.",
         "",
     ]
     for table in tables:
         lines += [f"## {table.title}", "", *[f"- {note}" for note in table.notes], "", to_markdown(table)]
+    lines += ["## Ours beside DSO (peers)", "", peer_markdown]
     if figures:
         lines += ["## Figures", ""] + [f"![{Path(f).stem}]({f})" for f in figures] + [""]
     return "\n".join(lines)
 
 
-def _write_mask_strip(out: Path, seq: str) -> list[str]:
-    """The flow/depth/fused mask strip (runs the tracker on a few frames); a failure is a warning, not a crash,
-    so the tables are written whatever state the tracker is in."""
-    import warnings
+def make_tables(sources, out_dir: str | Path, metric: str = "ate_rmse_kf_m", figures: bool = False) -> list[Path]:
+    """Write every table (CSV, TeX), the peer table and README.md into `out_dir` from the records of `sources`
+    (see build_tables); with `figures` also the PNGs (ATE bars, trajectories of the latest runs whose run folder
+    is on this machine). The text files hold only what the records hold: the same records give the same bytes.
+    Returns the files written."""
+    from dy3dgs.report import peers
 
-    from dy3dgs.report.mask_figure import make_mask_strip
-
-    target = out / "figures" / "mask_strip.png"
-    try:
-        make_mask_strip(target, seq=seq)
-    except Exception as exc:  # noqa: BLE001 - see docstring
-        first_line = (str(exc).splitlines() or [""])[0]
-        warnings.warn(f"mask strip of {seq} not drawn: {type(exc).__name__}: {first_line}", stacklevel=2)
-        return []
-    return [str(target.relative_to(out))]
-
-
-def make_tables(records_dir: str | Path, out_dir: str | Path, metric: str = "ate_rmse_kf_m",
-                figures: bool = True, mask_strip_seq: str | None = "synth_walking") -> list[Path]:
-    """Write every table (CSV, TeX) and README.md into `out_dir`, and with `figures` the PNGs (ATE bars,
-    trajectories of the latest runs, and the mask strip of `mask_strip_seq` unless it is None); returns the
-    files written."""
-    records_dir, out = Path(records_dir), Path(out_dir)
+    sources = [sources] if isinstance(sources, (str, Path)) else list(sources)
+    out = Path(out_dir)
     written: list[Path] = []
-    if (records_dir / "runs").is_dir():
-        written.append(write_runs_csv(records_dir))  # the flat view of every run, beside the records
-    tables = build_tables(records_dir, metric)
+    for source in sources:
+        if (Path(source) / "runs").is_dir():
+            written.append(write_runs_csv(source))  # the flat view of a local folder's runs, beside them
+    frame = _frame(sources)
+    tables = build_tables(sources, metric, frame=frame)
     for table in tables:
         written.append(write_text_atomic(out / f"{table.name}.csv", to_csv(table)))
         written.append(write_text_atomic(out / f"{table.name}.tex", to_latex(table)))
     other = "ate_rmse_m" if metric == "ate_rmse_kf_m" else None
     if other:
-        for table in build_tables(records_dir, other):
+        for table in build_tables(sources, other, frame=frame):
             if table.name in ("tum", "bonn", "shibuya", "ablation", "synthetic"):
                 written.append(write_text_atomic(out / f"{table.name}_allframes.csv", to_csv(table)))
                 written.append(write_text_atomic(out / f"{table.name}_allframes.tex", to_latex(table)))
-    figure_paths: list[str] = []
-    if figures:
-        frame = collate.prepare_records(read_records(records_dir))
-        figure_paths = _write_figures(frame, out, metric) if len(frame) else []
-        if mask_strip_seq:
-            figure_paths += _write_mask_strip(out, mask_strip_seq)
-        written += [out / f for f in figure_paths]
-    written.append(write_text_atomic(out / "README.md", readme(tables, figure_paths, records_dir)))
+    peer_table = peers.build_peer_table(frame)
+    written.append(write_text_atomic(out / "peers.csv", peers.to_csv(peer_table)))
+    written.append(write_text_atomic(out / "peers.tex", peers.to_latex(peer_table)))
+    figure_paths = _write_figures(frame, out, metric) if figures and len(frame) else []
+    written += [out / f for f in figure_paths]
+    text = readme(tables, figure_paths, frame, sources, peers.to_markdown(peer_table))
+    written.append(write_text_atomic(out / "README.md", text))
     return written
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m dy3dgs.report.tables", description=__doc__.split("\n")[0])
-    parser.add_argument("--records", default=os.environ.get("DY3DGS_RECORDS", "records"),
-                        help="records folder (records_dir of the runs; default $DY3DGS_RECORDS or ./records)")
+    parser.add_argument("--records", nargs="*", default=None,
+                        help="records sources: folders the runs wrote to, .jsonl files or folders of them "
+                             "(default: results/records, the committed records)")
     parser.add_argument("--out", default="results", help="output folder (default ./results)")
     parser.add_argument("--metric", default="ate_rmse_kf_m", choices=("ate_rmse_kf_m", "ate_rmse_m"),
                         help="ATE field of the main tables (default: keyframes only, the paper's protocol)")
-    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    parser.add_argument("--mask-strip-seq", default="synth_walking",
-                        help="sequence of the flow/depth/fused mask strip (runs the tracker; '' to skip)")
+    parser.add_argument("--figures", action="store_true",
+                        help="also draw the PNG figures (not byte-reproducible across machines; not committed)")
     args = parser.parse_args(argv)
-    written = make_tables(args.records, args.out, metric=args.metric, figures=not args.no_figures,
-                          mask_strip_seq=args.mask_strip_seq or None)
-    print(f"wrote {len(written)} files to {args.out}/ from {args.records}/runs")
+    sources = args.records if args.records else [display_source(COMMITTED_RECORDS)]
+    missing = [s for s in sources if not Path(s).exists()]
+    if missing and args.records:
+        print(f"error: records source {missing[0]} does not exist; pass a records folder (config `records_dir`) or "
+              "a results/records/*.jsonl file", file=sys.stderr)
+        return 2
+    written = make_tables(sources, args.out, metric=args.metric, figures=args.figures)
+    print(f"wrote {len(written)} files to {args.out}/ from {', '.join(str(s) for s in sources)}")
     return 0
 
 

@@ -146,6 +146,7 @@ def test_cell_identity_groups_repeats_and_seeds_and_splits_anything_else():
     again = _cfg(seed=4, cache_dir="/elsewhere")
     again.update(repeat=2, seed=7, records_dir="/r2", save_figures=False)
     assert records.cell_identity(again) == base  # repeats and generator seeds of one configuration: one cell
+    assert records.cell_identity({**_cfg(), "timing_group": "peers-1"}) == base  # when it was timed: not the cell
     assert records.cell_identity(_cfg(frames=60)) != base  # a 60-frame run is another row
     assert records.row_of_cell(records.cell_identity(_cfg(frames=60))) != records.row_of_cell(base)
     typo = {**_cfg(), "maks": "fused"}  # `+maks=fused`: an unknown key still changes what was run

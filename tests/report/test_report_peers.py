@@ -1,0 +1,83 @@
+"""The peer table: ours beside DSO per scene and generator seed (median over repeats), frames tracked, the
+mean ± spread over seeds, and an FPS ratio only from runs timed side by side."""
+
+from __future__ import annotations
+
+import io
+
+import pandas as pd
+import pytest
+
+from dy3dgs.report import peers, tables
+from dy3dgs.report.records import append_record, cell_identity, config_hash
+
+
+def _run(d, method, seed, repeat, ate_cm, fps, status="ok", timing_group=None, tracked=300):
+    cfg = {"method": {"name": method}, "seq": {"label": "synth_box", "frames": 300, "seed": seed}, "repeat": repeat}
+    h = config_hash(cfg)
+    row = {"run_id": h, "config_hash": h, "cell_hash": cell_identity({**cfg, "timing_group": timing_group}),
+           "status": status, "sequence": "synth_box", "sequence_seed": seed, "repeat": repeat,
+           "data_kind": "synthetic", "variant": {"method": method, "mask": "fused" if method == "dy3dgs" else "none",
+                                                 "pose": "single_pass"},
+           "ate_rmse_m": None if ate_cm is None else ate_cm / 100, "ate_alignment": "sim3",
+           "frames_in_sequence": 300, "tracking_fps": fps, "timing_group": timing_group}
+    if method == "dso":
+        row["frames_tracked"] = tracked
+    else:  # an older record of ours: frames processed less frames lost
+        row.update(frames=300, lost_frames=300 - tracked)
+    append_record(d, row)
+
+
+@pytest.fixture
+def records_dir(tmp_path):
+    d = tmp_path / "records"
+    _run(d, "dy3dgs", 0, 0, 2.0, 30.0, timing_group="t1", tracked=299)
+    _run(d, "dy3dgs", 1, 0, 4.0, 30.0)
+    for repeat, ate in enumerate((0.5, 0.9, 5.0)):  # DSO's repeats differ: the median is 0.9
+        _run(d, "dso", 0, repeat, ate, 20.0, timing_group="t1", tracked=290)
+    for repeat, ate in enumerate((1.0, 1.2, 1.4)):
+        _run(d, "dso", 1, repeat, ate, 25.0)
+    return d
+
+
+def _csv(table):
+    return pd.read_csv(io.StringIO(peers.to_csv(table)), dtype=str, keep_default_na=False)
+
+
+def test_peer_table_per_seed_median_and_spread_over_seeds(records_dir):
+    table = peers.build_peer_table(tables._frame([records_dir]))
+    assert table.methods == ["Ours (fused+single_pass)", "DSO"]
+    frame = _csv(table).set_index(["seed", "method"])
+    assert float(frame.loc[("0", "DSO"), "ate_cm"]) == pytest.approx(0.9)  # median of 0.5, 0.9, 5.0
+    assert frame.loc[("0", "DSO"), "ate_printed"] == "0.90 ± 2.49 (3 repeats)"
+    assert frame.loc[("0", "DSO"), "frames_tracked"] == "290" and frame.loc[("0", "DSO"), "frames_in_sequence"] == "300"
+    assert frame.loc[("0", "Ours (fused+single_pass)"), "frames_tracked"] == "299"
+    assert float(frame.loc[("mean", "DSO"), "ate_cm"]) == pytest.approx((0.9 + 1.2) / 2)
+    assert float(frame.loc[("mean", "Ours (fused+single_pass)"), "ate_cm"]) == pytest.approx(3.0)
+    assert frame.loc[("mean", "DSO"), "ate_printed"].endswith("(2 seeds)")
+    # only seed 0 was timed side by side (timing group t1): ratio 30 / 20
+    assert table.fps_ratios == ["Ours (fused+single_pass) / DSO: 1.50x (median over 1 scene-seed pairs, range "
+                                "1.50-1.50; timing group(s) t1)"]
+    markdown = peers.to_markdown(table)
+    assert "| synth_box | mean over seeds |" in markdown and "alignment: sim3" in markdown
+
+
+def test_a_failed_peer_run_counts_and_no_side_by_side_timing_is_said(tmp_path):
+    d = tmp_path / "records"
+    _run(d, "dy3dgs", 0, 0, 2.0, 30.0)
+    _run(d, "dso", 0, 0, 1.0, 20.0)
+    _run(d, "dso", 0, 1, None, 20.0, status="failed")
+    _run(d, "dy3dgs", 1, 0, 3.0, 30.0)
+    _run(d, "dso", 1, 0, 1.0, 20.0)
+    table = peers.build_peer_table(tables._frame([d]))
+    frame = _csv(table).set_index(["seed", "method"])
+    assert frame.loc[("0", "DSO"), "ate_printed"] == "1.00 (2 repeats, 1/2 X)"
+    assert frame.loc[("mean", "DSO"), "ate_cm"] == "X"  # a seed with a failed run: no mean over seeds
+    assert "not measured side by side" in table.fps_ratios[0]
+
+
+def test_no_peer_runs_say_what_fills_the_table(tmp_path):
+    table = peers.build_peer_table(tables._frame([tmp_path]))
+    assert "EXPERIMENT=peers" in peers.to_markdown(table)
+    assert peers.to_csv(table).startswith("scene,seed,method")
+    assert "no runs of both" in peers.to_latex(table)
