@@ -24,8 +24,13 @@ bench:  ## speed and memory benchmarks (pytest-benchmark); prints the side-by-si
 ablation:  ## Hydra multirun sweep, resumable: make ablation experiment=quick [repeats=3] [launcher=parallel|slurm]
 	$(PYTHON) -m dy3dgs.sweep experiment=$(experiment) repeats=$(repeats) launcher=$(launcher) $(OVERRIDES)
 
-tables:  ## regenerate results/*.csv, *.tex, README.md and figures from the run records
-	$(PYTHON) -m dy3dgs.report.tables
+tables:  ## regenerate results/*.csv, *.tex, README.md from the committed records (results/records/*.jsonl) [RECORDS=records adds a local folder]
+	$(PYTHON) -m dy3dgs.report.tables --records results/records $(RECORDS)
+
+.PHONY: export-records
+export-records:  ## commit a local folder's runs as results/records/<EXPERIMENT>.jsonl: make export-records RECORDS=records EXPERIMENT=synthetic
+	@test -n "$(RECORDS)" -a -n "$(EXPERIMENT)" || { echo "usage: make export-records RECORDS=<records folder> EXPERIMENT=<name, e.g. synthetic>" >&2; exit 2; }
+	$(PYTHON) -m dy3dgs.report.records export $(RECORDS) --experiment $(EXPERIMENT)
 
 data:  ## download and verify sequences: make data SEQ="tum_fr3_walking_xyz bonn_balloon2"
 	$(PYTHON) -m dy3dgs.cli download $(SEQ)

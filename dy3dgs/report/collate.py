@@ -164,8 +164,9 @@ def assign_rows(frame, always: Sequence[str] = LABEL_AXES, prefix: str = MEASURE
             for index in group.index[group["cell"] == extra]:
                 rows[work.index.get_loc(index)] = f"{group['row'].iloc[0]}|{extra}"
     work["_row"] = rows
+    ours = work[work["variant_method"] == OURS]  # a peer's axes ("none") say nothing about our variants
     varying = [a for a in VARIANT_AXES
-               if a not in always and a != "method" and work[f"variant_{a}"].nunique() > 1]
+               if a not in always and a != "method" and ours[f"variant_{a}"].nunique() > 1]
     base = {}
     for row_key, group in work.groupby("_row", sort=False):
         base[row_key] = _base_label(group.iloc[0], always, varying, prefix)

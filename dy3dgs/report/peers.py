@@ -194,9 +194,9 @@ def to_markdown(table: PeerTable) -> str:
     from dy3dgs.report.tables import format_cell
 
     if not table.methods:
-        return ("no scene has runs of both dy3dgs and a peer in the records yet; the peer runs (`method=dso`, "
-                "issue 15) beside ours on the same sequences and seeds, exported with `make export-records "
-                "RECORDS=records EXPERIMENT=peers`, fill it.\n")
+        return ("no scene has runs of both dy3dgs and a peer in the records yet; `DY3DGS_RECORDS=records/peers make "
+                "ablation experiment=peers` (with DSO's repeats, see conf/experiment/peers.yaml), then `make "
+                "export-records RECORDS=records/peers EXPERIMENT=peers` and `make tables` fill it.\n")
     header = ["Scene", "Seed"] + [f"{m} {what}" for m in table.methods for what in ("ATE (cm)", "tracked")]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for scene, seed, cells in _lines(table):

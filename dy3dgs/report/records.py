@@ -264,8 +264,26 @@ def _record_files(records_dir: Path) -> list[dict]:
             warnings.warn(f"skipping run record {path}: not a JSON object", stacklevel=3)
             continue
         record.setdefault("run_id", path.stem)
-        rows.append(record)
+        rows.append(_with_cell_hash(record))
     return rows
+
+
+def _with_cell_hash(record: dict) -> dict:
+    """`record` with a cell_hash: its own, else cell_identity() of the config.yaml in its run folder (written
+    resolved by every run) when that folder is on this machine; else unchanged (the tables then treat the run as
+    a cell of its own: nothing shows which others share its configuration)."""
+    if record.get("cell_hash") or not record.get("run_dir"):
+        return record
+    config = Path(str(record["run_dir"])) / "config.yaml"
+    try:
+        import yaml
+
+        cfg = yaml.safe_load(config.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return record
+    if isinstance(cfg, dict):
+        record["cell_hash"] = cell_identity(cfg)
+    return record
 
 
 def read_jsonl(path: str | Path) -> list[dict]:

@@ -425,7 +425,8 @@ def to_latex(table: Table) -> str:
     if not any(not row.published for row in table.rows):
         if table.rows:
             lines.append(r"\midrule")
-        lines.append(rf"\multicolumn{{{width}}}{{l}}{{{latex_escape(_no_runs(table))}}} \\")
+        text = latex_escape(_no_runs(table).replace("`", ""))  # Markdown code quotes are LaTeX quote marks
+        lines.append(rf"\multicolumn{{{width}}}{{l}}{{{text}}} \\")
     lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
     if table.provenance:
         lines.append(f"% measured: {table.provenance}")

@@ -17,8 +17,8 @@ def _run(d, method, seed, repeat, ate_cm, fps, status="ok", timing_group=None, t
     h = config_hash(cfg)
     row = {"run_id": h, "config_hash": h, "cell_hash": cell_identity({**cfg, "timing_group": timing_group}),
            "status": status, "sequence": "synth_box", "sequence_seed": seed, "repeat": repeat,
-           "data_kind": "synthetic", "variant": {"method": method, "mask": "fused" if method == "dy3dgs" else "none",
-                                                 "pose": "single_pass"},
+           "data_kind": "synthetic", "variant": {"method": "dy3dgs", "mask": "fused", "pose": "single_pass", "flow": "dis"}
+           if method == "dy3dgs" else {"method": method, "mask": "none", "pose": method, "flow": "none"},
            "ate_rmse_m": None if ate_cm is None else ate_cm / 100, "ate_alignment": "sim3",
            "frames_in_sequence": 300, "tracking_fps": fps, "timing_group": timing_group}
     if method == "dso":

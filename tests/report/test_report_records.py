@@ -187,3 +187,14 @@ def test_export_command_names_a_wrong_folder(tmp_path, capsys):
     append_record(tmp_path / "r", _row())
     assert records.main(["export", str(tmp_path / "r"), "--experiment", "quick", "--out", str(tmp_path / "o")]) == 0
     assert (tmp_path / "o" / "quick.jsonl").is_file()
+
+
+def test_a_record_without_cell_hash_takes_it_from_its_run_folder(tmp_path):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "config.yaml").write_text("seq:\n  label: synth_box\n  seed: 1\nmask:\n  name: fused\nrepeat: 1\n")
+    append_record(tmp_path / "records", {**_row(), "run_dir": str(run_dir)})
+    out = tmp_path / "synthetic.jsonl"
+    records.export_records(tmp_path / "records", out)
+    expected = records.cell_identity({"seq": {"label": "synth_box"}, "mask": {"name": "fused"}})
+    assert json.loads(out.read_text())["cell_hash"] == expected
