@@ -3,6 +3,7 @@
     dy3dgs list                                   every component kind with its components
     dy3dgs download tum_fr3_walking_xyz ...       fetch, verify and unpack sequences into the data root
     dy3dgs synth balloon --layout bonn --out DIR --name rgbd_bonn_balloon2   a synthetic stand-in
+    dy3dgs synth walking --out DIR --set camera_faults=false                   ... through an ideal camera
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from dy3dgs import registry
-from dy3dgs.errors import Dy3dgsError
+from dy3dgs.errors import ConfigError, Dy3dgsError
 
 
 def _fmt(value: Any, spec: str, scale: float = 1.0) -> str:
@@ -59,11 +60,24 @@ def _cmd_download(args: argparse.Namespace) -> int:
     return 0
 
 
+def _knobs(pairs: list[str]) -> dict[str, Any]:
+    """`KEY=VALUE` strings -> generator knobs, values read as YAML (`jpeg_quality=0`, `camera_faults=false`)."""
+    import yaml
+
+    knobs = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--set {pair!r} must be KEY=VALUE, e.g. --set camera_faults=false")
+        knobs[key.strip()] = yaml.safe_load(value)
+    return knobs
+
+
 def _cmd_synth(args: argparse.Namespace) -> int:
     from dy3dgs.data.synthetic import write_sequence
 
     path = write_sequence(Path(args.out), preset=args.preset, layout=args.layout, frames=args.frames,
-                          seed=args.seed, name=args.name)
+                          seed=args.seed, name=args.name, **_knobs(args.set or []))
     print(path)
     return 0
 
@@ -83,6 +97,9 @@ def main(argv: list[str] | None = None) -> int:
     sy.add_argument("--frames", type=int, default=None)
     sy.add_argument("--seed", type=int, default=0)
     sy.add_argument("--name", help="folder name under --out, e.g. rgbd_bonn_balloon2 to stand in for that sequence")
+    sy.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="a generator knob (SceneConfig field), repeatable: --set camera_faults=false "
+                         "(the ideal camera) --set jpeg_quality=0 --set people=1")
     sy.set_defaults(func=_cmd_synth)
     args = parser.parse_args(argv)
     try:

@@ -4,8 +4,10 @@ AirDOS-Shibuya layouts so that every reader and the whole pipeline run on them e
 `write_sequence(out_dir, preset, layout, frames, seed, **knobs) -> Path` writes (or finds cached) one sequence
 folder; `PRESETS` names the scenes (walking, balloon, box, static_camera_person, static). Modules: texture
 (procedural textures, mip maps), primitives (ray-shape intersections), actors (walkers, balloon, pushed box),
-motion (handheld camera, trajectory replay), scene (the room), render (ray casting), sensor (noise, exposure,
-Kinect depth), recording (one layout's frames and clocks), write (layouts on disk, cache), contact_sheet.
+motion (handheld camera, trajectory replay), scene (the room), render (ray casting), sensor (the ideal camera's
+noise and exposure, Kinect depth), camera_faults (a real camera's: blur, rolling shutter, auto exposure, white
+balance, vignetting, noise, JPEG), photometry (those faults measured on real and generated frames), recording
+(one layout's frames and clocks), write (layouts on disk, cache), contact_sheet.
 """
 
 from dy3dgs.data.synthetic.presets import PRESETS, SceneConfig

@@ -7,6 +7,9 @@ Layouts (the camera each dataset used):
   with Bonn's published coefficients (it may, the error is small, but the ground truth assumes it does not);
 - "shibuya": AirDOS-Shibuya / TartanAir (fx = fy = 772.5483399593904, cx = 320, cy = 180, 640x360), depth exact.
 
+Colour: the ideal camera of `sensor.expose`, or with `camera_faults` (the default) a real camera's faults
+(`camera_faults.py`: motion blur, rolling shutter, auto exposure, white balance, vignetting, noise, JPEG).
+
 Time: colour frames at `fps` with sub-millisecond jitter; the depth sensor's stamps are 3-10 ms off the colour
 ones (either side), so readers must associate them. The depth and the mask are those of the colour instant.
 """
@@ -18,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dy3dgs.data.synthetic import sensor
+from dy3dgs.data.synthetic.camera_faults import CameraFaults
 from dy3dgs.data.synthetic.presets import SceneConfig
 from dy3dgs.data.synthetic.render import camera_rays, render
 from dy3dgs.data.synthetic.scene import build_scene
@@ -61,6 +65,7 @@ class Recording:
         offsets = clock.uniform(0.003, 0.010, frames) * clock.choice([-1.0, 1.0], frames)
         self.depth_times = self.times + offsets
         self.exposure_phase = float(clock.uniform(0, 2 * np.pi))
+        self.faults = CameraFaults(config, float(self.times[-1]) + period, seed) if config.camera_faults else None
         self._rays = None
 
     def pose(self, t: float) -> np.ndarray:
@@ -89,7 +94,10 @@ class Recording:
                         self.config.supersample, self._camera_rays())
         rng = np.random.default_rng([self.seed, 2, index])
         gain = sensor.exposure_gain(t, self.config.exposure_drift, self.exposure_phase)
-        rgb = sensor.expose(result.colour, gain, self.config.noise, rng)
+        if self.faults is None:
+            rgb = sensor.expose(result.colour, gain, self.config.noise, rng)
+        else:  # draws the same noise numbers from `rng` as expose, so the sensor depth below is the same
+            rgb = self.faults.apply(result.colour, result.depth, K.K, self.pose, t, gain, rng)
         if self.layout == "shibuya":
             depth = result.depth.copy()  # a rendered dataset: perfect depth
         else:
