@@ -170,9 +170,15 @@ def assign_rows(frame, always: Sequence[str] = LABEL_AXES, prefix: str = MEASURE
     base = {}
     for row_key, group in work.groupby("_row", sort=False):
         base[row_key] = _base_label(group.iloc[0], always, varying, prefix)
-    shared = {label for label in base.values() if list(base.values()).count(label) > 1}
-    labels = {key: f"{label} [config {key.split('|')[-1].replace('run:', '')[:8]}]" if label in shared else label
-              for key, label in base.items()}
+    labels = dict(base)
+    for label in {label for label in base.values() if list(base.values()).count(label) > 1}:
+        keys = [key for key, value in base.items() if value == label]
+        short = {key: key.split("|")[-1].replace("run:", "") for key in keys}
+        # the shortest prefix (8 characters at least) that still tells these rows apart
+        width = next((w for w in range(8, max(map(len, short.values())) + 1)
+                      if len({v[:w] for v in short.values()}) == len(keys)), None)
+        for key in keys:
+            labels[key] = f"{label} [config {short[key][:width] if width else key}]"
     work["_label"] = work["_row"].map(labels)
     return work
 

@@ -5,7 +5,9 @@
 Monocular runs swing by several centimetres from one generator seed to the next, so one cell per variant says
 little; `conf/experiment/mask_seeds.yaml` runs each variant over `seq.seed` = 0, 1, 2 and this report lays the
 runs out side by side: keyframe ATE (cm, Sim(3)) and dynamic-mask IoU per sequence and seed, then the mean per
-sequence and over all runs. Runs without a generator seed (recorded datasets) are left out.
+sequence and over all runs. A variant is one configuration (the records' cell hash, as in the tables), so runs with
+other settings are never averaged in; failed runs are counted beside the means ("failed" columns), never dropped
+unseen. Runs without a generator seed (recorded datasets) are left out.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from dy3dgs.report import collate
 from dy3dgs.report.records import read_records, write_text_atomic
 
 
@@ -27,7 +30,8 @@ def frame_markdown(frame) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     counts = ["count" in label(c) for c in frame.columns]
     for key, row in frame.iterrows():
-        cells = [label(key)] + [f"{int(v)}" if is_count and v == v else f"{v:.3f}" if isinstance(v, float) else str(v)
+        cells = [label(key)] + ["-" if isinstance(v, float) and v != v else f"{int(v)}" if is_count
+                                else f"{v:.3f}" if isinstance(v, float) else str(v)
                                 for v, is_count in zip(row.tolist(), counts)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -50,28 +54,39 @@ def seed_of(row) -> int | None:
 
 
 def seed_table(records_dir: str | Path):
-    """-> (per-run DataFrame with columns sequence, seed, variant, ate_cm, iou; Markdown text), from the complete
-    ("ok") records of `records_dir` that carry a sequence seed."""
+    """-> (per-run DataFrame with columns sequence, seed, variant, ate_cm, iou, failed; Markdown text), from the
+    complete (ok or failed) records of `records_dir` that carry a sequence seed. A failed run, or an ok run whose
+    trajectory could not be evaluated, has no ATE and counts in `failed`."""
     import pandas as pd
 
     frame = read_records(records_dir)
     if not frame.empty:
         frame["sequence_seed"] = [seed_of(row) for _, row in frame.iterrows()]
-        frame = frame[(frame["status"] == "ok") & frame["sequence_seed"].notna()]
+        frame = frame[frame["status"].isin([collate.OK, collate.FAILED]) & frame["sequence_seed"].notna()]
     if frame.empty:
-        return pd.DataFrame(columns=["sequence", "seed", "variant", "ate_cm", "iou"]), "no seeded runs found\n"
+        return (pd.DataFrame(columns=["sequence", "seed", "variant", "ate_cm", "iou", "failed"]),
+                "no seeded runs found\n")
+    work = collate.assign_rows(collate.prepare_records(frame))
+    failed = [(run["status"] == collate.FAILED) or collate.is_unevaluable(run) for _, run in work.iterrows()]
     runs = pd.DataFrame({
-        "sequence": frame["sequence"],
-        "seed": frame["sequence_seed"].astype(int),
-        "variant": frame["variant_label"],
-        "ate_cm": frame["ate_rmse_kf_m"].astype(float) * 100.0,
-        "iou": frame["mask_iou"].astype(float),
+        "sequence": work["sequence"],
+        "seed": work["sequence_seed"].astype(int),
+        "variant": work["_label"],
+        "ate_cm": [float("nan") if bad else float(v) * 100.0 for v, bad in zip(work["ate_rmse_kf_m"], failed)],
+        "iou": [float("nan") if bad else float(v) for v, bad in zip(work.get("mask_iou", [None] * len(work)), failed)],
+        "failed": [int(bad) for bad in failed],
     })
-    per_seed = runs.pivot_table(index=["sequence", "seed"], columns="variant", values=["ate_cm", "iou"])
-    per_sequence = runs.groupby(["sequence", "variant"])[["ate_cm", "iou"]].mean().unstack("variant")
+    per_seed = runs.pivot_table(index=["sequence", "seed"], columns="variant", values=["ate_cm", "iou", "failed"],
+                                aggfunc={"ate_cm": "mean", "iou": "mean", "failed": "sum"})
+    per_seed = per_seed.rename(columns={"failed": "failed count"}, level=0)
+    per_sequence = runs.groupby(["sequence", "variant"]).agg(ate_cm=("ate_cm", "mean"), iou=("iou", "mean"),
+                                                             failed=("failed", "sum")).unstack("variant")
+    per_sequence = per_sequence.rename(columns={"failed": "failed count"}, level=0)
     overall = runs.groupby("variant")[["ate_cm", "iou"]].agg(["mean", "median", "count"])
+    overall[("failed", "count")] = runs.groupby("variant")["failed"].sum()
     text = "\n\n".join([
-        f"Runs from `{records_dir}` (keyframe ATE in cm after Sim(3) alignment; mask IoU pixel-summed per run).",
+        f"Runs from `{records_dir}` (keyframe ATE in cm after Sim(3) alignment; mask IoU pixel-summed per run; means "
+        "over the runs that did not fail, failed runs counted beside them).",
         "### Per sequence and seed\n\n" + frame_markdown(per_seed),
         "### Mean per sequence\n\n" + frame_markdown(per_sequence),
         "### All runs\n\n" + frame_markdown(overall),

@@ -8,8 +8,10 @@ from dy3dgs.report.records import append_record
 from dy3dgs.report.seeds import main, seed_table
 
 
-def record(run_id, sequence, seed, mask, ate_m, iou, status="ok"):
-    return {"run_id": run_id, "config_hash": run_id, "status": status, "sequence": sequence, "sequence_seed": seed,
+def record(run_id, sequence, seed, mask, ate_m, iou, status="ok", row="0"):
+    cell = f"{mask:0<11}{row}-{sequence[-8:]:0>8}"  # one configuration per mask (and `row`), as cell_identity
+    return {"run_id": run_id, "config_hash": run_id, "cell_hash": cell, "status": status, "sequence": sequence,
+            "sequence_seed": seed,
             "variant_label": f"{mask}+single_pass", "variant": {"mask": mask, "pose": "single_pass"},
             "ate_rmse_kf_m": ate_m, "mask_iou": iou, "recorded_at": "2026-12-12T00:00:00+00:00"}
 
@@ -27,10 +29,19 @@ def records_dir(tmp_path):
 
 def test_seeded_runs_are_laid_out_per_seed_with_means(records_dir):
     runs, text = seed_table(records_dir)
-    assert sorted(runs["seed"].unique()) == [0, 1]  # the recorded dataset and the failed run are left out
+    assert sorted(runs["seed"].unique()) == [0, 1, 2]  # the recorded dataset is left out; the failed run counts
+    fused = "Ours (fused+single_pass)"
     means = runs.groupby("variant")["ate_cm"].mean()
-    assert means["fused+single_pass"] == pytest.approx(3.0) and means["flow+single_pass"] == pytest.approx(5.0)
-    assert "| synth_box 1 |" in text and "iou fused+single_pass" in text
+    assert means[fused] == pytest.approx(3.0) and means["Ours (flow+single_pass)"] == pytest.approx(5.0)
+    assert runs.groupby("variant")["failed"].sum()[fused] == 1
+    assert "| synth_box 1 |" in text and f"iou {fused}" in text and f"failed count {fused}" in text
+
+
+def test_runs_of_another_configuration_are_not_averaged_in(tmp_path):
+    append_record(tmp_path, record("a", "synth_box", 0, "fused", 0.02, 0.5))
+    append_record(tmp_path, record("b", "synth_box", 0, "fused", 0.10, 0.5, row="1"))  # e.g. seq.frames=60
+    runs, _ = seed_table(tmp_path)
+    assert runs["variant"].nunique() == 2
 
 
 def test_the_command_writes_the_report_and_names_a_wrong_folder(records_dir, tmp_path, capsys):
