@@ -164,6 +164,10 @@ SEQUENCE_PICK_KEYS = ("name", "preset", "label", "path")
 # as well, dy3dgs.pipeline.NON_IDENTITY_KEYS), which script timed it (`timing_group`), and where a peer's program
 # lies on this machine (`method.binary`): none of them changes what a cell computes.
 OUTPUT_ONLY_KEYS = VOLATILE_KEYS | {"bad_frames", "timing_group", "binary"}
+# A peer (method.name other than dy3dgs) is configured by its `method` group only: our pipeline's groups and the
+# method's where-and-how-long settings do not change what it computes (as dy3dgs.peers.peer_identity).
+PEER_IGNORED_GROUPS = ("flow", "depth", "mask", "pose", "tracking", "loss", "renderer", "mapping")
+PEER_IGNORED_METHOD_KEYS = ("timeout_s", "keep_scratch", "scratch_dir")
 
 
 def cell_identity(resolved_cfg: Mapping[str, Any]) -> str:
@@ -172,13 +176,19 @@ def cell_identity(resolved_cfg: Mapping[str, Any]) -> str:
     `resolved_cfg` is the run's whole config as a plain dict (`OmegaConf.to_container(cfg, resolve=True)`). The
     hash leaves out `repeat` and `seed` (top level), the generator seed `seq.seed` and output-only keys at any
     depth, so repeats and generator seeds of one configuration share a cell, and anything else that differs
-    (frame count, a typo'd `+maks=fused` key, a threshold) makes another. The row part also leaves out the keys
+    (frame count, a typo'd `+maks=fused` key, a threshold) makes another. A peer's cell leaves out our pipeline's
+    groups and its method's timeout/scratch settings (PEER_IGNORED_GROUPS, PEER_IGNORED_METHOD_KEYS). The row part also leaves out the keys
     that pick the sequence (`seq.name/preset/label/path`; a path by its folder name only, so machines agree):
     equal row parts on two sequences are one row of a table.
     """
     clean = _strip_volatile(resolved_cfg, OUTPUT_ONLY_KEYS)
     for key in RUN_KEYS:
         clean.pop(key, None)
+    method = clean.get("method")
+    if isinstance(method, Mapping) and method.get("name", "dy3dgs") != "dy3dgs":
+        for key in PEER_IGNORED_GROUPS:
+            clean.pop(key, None)
+        clean["method"] = {k: v for k, v in method.items() if k not in PEER_IGNORED_METHOD_KEYS}
     seq = dict(clean.pop("seq", None) or {})
     seq.pop("seed", None)
     pick = {key: seq.pop(key) for key in SEQUENCE_PICK_KEYS if key in seq}

@@ -153,6 +153,11 @@ def test_cell_identity_groups_repeats_and_seeds_and_splits_anything_else():
     assert records.cell_identity(typo) != base
     other_scene = records.cell_identity(_cfg(preset="box", label="synth_box"))
     assert other_scene != base and records.row_of_cell(other_scene) == records.row_of_cell(base)
+    dso = {**_cfg(), "method": {"name": "dso", "preset": 0, "binary": "/a/dso_dataset", "timeout_s": 1800}}
+    dso_elsewhere = {**dso, "mask": {"name": "none"}, "method": {**dso["method"], "binary": "/b/dso", "timeout_s": 60}}
+    assert records.cell_identity(dso) == records.cell_identity(dso_elsewhere)  # our groups do not configure DSO
+    assert records.cell_identity(dso) != records.cell_identity({**dso, "method": {**dso["method"], "preset": 2}})
+    assert records.cell_identity({**_cfg(), "mask": {"name": "none"}}) != base  # ... they do configure ours
     real_a = {**_cfg(), "seq": {"name": "bonn", "path": "/data/a/rgbd_bonn_balloon2", "label": "bonn_balloon2"}}
     real_b = {**_cfg(), "seq": {"name": "bonn", "path": "/mnt/b/rgbd_bonn_balloon2/", "label": "bonn_balloon2"}}
     assert records.cell_identity(real_a) == records.cell_identity(real_b)  # same data on two machines
