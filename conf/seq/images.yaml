@@ -4,7 +4,7 @@
 # re-initialisations and the plane drift figure.
 name: images
 path: ???                 # the folder of frames
-intrinsics: ???           # {fx, fy, cx, cy, [distortion: [k1, k2, p1, p2, k3]]} in pixels of the stored images
+intrinsics: null          # required: {fx, fy, cx, cy, [distortion: [k1, k2, p1, p2, k3]]} in pixels of the stored images
 fps: 30.0                 # frame rate for timestamps when there is no rgb.txt (Hz)
 label: null               # run-record label; null = the folder name
 stride: 1                 # use every stride-th frame

@@ -2,7 +2,7 @@
 # No depth, no ground truth: runs report frames tracked, lost, re-initialisations and the plane drift figure.
 name: video
 path: ???                 # the video file
-intrinsics: ???           # {fx, fy, cx, cy, [distortion: [k1, k2, p1, p2, k3]]} in pixels of the video's frames
+intrinsics: null          # required: {fx, fy, cx, cy, [distortion: [k1, k2, p1, p2, k3]]} in pixels of the video frames
 fps: null                 # frame rate for timestamps (Hz); null = the container's
 label: null               # run-record label; null = the file name without its suffix
 stride: 1                 # use every stride-th frame

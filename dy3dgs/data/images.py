@@ -155,6 +155,15 @@ class ImageFolderSequence(_FootageSequence):
     def _raw_count(self) -> int:
         return len(self._paths)
 
+    def _raw_timestamp(self, raw_index: int) -> float:
+        return float(self._timestamps[raw_index])
+
+    def image_file(self, index: int) -> Path | None:
+        """The frame's file when the frame is that file as decoded (no undistortion, no resize), else None."""
+        if self.resize or self._maps is not None:
+            return None
+        return self._paths[self.raw_index(index)]
+
     def _raw_frame(self, raw_index: int) -> tuple[float, np.ndarray, None]:
         path = self._paths[raw_index]
         return float(self._timestamps[raw_index]), self._finish(read_rgb_image(path), str(path)), None
@@ -206,6 +215,9 @@ class VideoSequence(_FootageSequence):
     def _raw_count(self) -> int:
         return self._count
 
+    def _raw_timestamp(self, raw_index: int) -> float:
+        return raw_index / self.fps
+
     def _raw_frame(self, raw_index: int) -> tuple[float, np.ndarray, None]:
         if raw_index < self._next:
             self._open()
@@ -220,4 +232,4 @@ class VideoSequence(_FootageSequence):
                                f"(a truncated or damaged file?); set seq.last={raw_index} or seq.on_bad_frame=skip")
         self._next = raw_index + 1
         rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-        return raw_index / self.fps, self._finish(rgb, f"{self.root} frame {raw_index}"), None
+        return self._raw_timestamp(raw_index), self._finish(rgb, f"{self.root} frame {raw_index}"), None

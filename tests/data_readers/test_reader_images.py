@@ -55,6 +55,10 @@ def test_frames_in_natural_name_order_timed_by_fps(tmp_path):
     gt = seq.ground_truth()
     assert gt.trajectory is None and gt.mask_for is None and "no ground truth" in gt.note
     assert sorted(["b10", "b9", "a2"], key=natural_key) == ["a2", "b9", "b10"]
+    assert [seq._raw_timestamp(r) for r in range(3)] == pytest.approx([0.0, 0.1, 0.2])
+    assert seq.image_file(2) == tmp_path / "clip" / "frame10.png"  # a peer may read the file in place
+    resized = ImageFolderSequence(str(tmp_path / "clip"), intrinsics=CAMERA, resize=[32, 24])
+    assert resized.image_file(0) is None  # its frames are not the files' pixels
 
 
 def test_jpeg_in_rgb_subfolder_with_rgb_txt_timestamps_and_selection(tmp_path):
@@ -156,10 +160,15 @@ def _seq_config(name: str, **values) -> dict:
 
 
 @pytest.mark.parametrize("name", ["images", "video"])
-def test_generic_entries_need_a_path_and_intrinsics(name):
+def test_generic_entries_need_a_path_and_intrinsics(tmp_path, name):
     conf = OmegaConf.load(REPO / "conf" / "seq" / f"{name}.yaml")
-    assert OmegaConf.is_missing(conf, "path") and OmegaConf.is_missing(conf, "intrinsics")
+    assert OmegaConf.is_missing(conf, "path") and conf.intrinsics is None
     assert conf.name == name and name in registry.available("dataset")
+    if name == "images":
+        _write_frames(tmp_path / "mine", ["0.png"])
+        with pytest.raises(ConfigError) as err:  # the reader's own line, with an example, not a type error
+            registry.build("dataset", _seq_config("images", path=str(tmp_path / "mine")))
+        assert "give the camera's intrinsics, e.g. seq.intrinsics=" in one_line(err)
 
 
 def test_images_entry_builds_on_a_folder(tmp_path):
