@@ -19,8 +19,10 @@ data_root: ${oc.env:DY3DGS_DATA,data}
 cache_dir: ${oc.env:DY3DGS_CACHE,${oc.env:HOME,.}/.cache/dy3dgs}
 # The table every run appends its row to; `make tables` reads it.
 records_dir: ${oc.env:DY3DGS_RECORDS,records}
+# The run's seed is seed + repeat: every stochastic component (tracker, pose, mask, mapper) adds it to its own
+# `seed` key, so repeats of a cell are different runs (dy3dgs/run_config.py).
 seed: 0
-# Repeat index of this run within a sweep cell (sweeps set it; it also offsets the seed).
+# Repeat index of this run within a sweep cell (sweeps set it).
 repeat: 0
 # What to do with frames that cannot be read: skip (counted in metrics as skipped_frames) | stop
 bad_frames: stop

@@ -23,7 +23,8 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from dy3dgs import registry
-from dy3dgs.errors import ConfigError, Dy3dgsError
+from dy3dgs.errors import ConfigError, DatasetError, Dy3dgsError
+from dy3dgs.run_config import check_config, run_seed, seeded
 from dy3dgs.types import Trajectory
 
 log = logging.getLogger(__name__)
@@ -108,8 +109,9 @@ def build_components(cfg: DictConfig):
     sequence = registry.build("dataset", cfg.seq)
     flow = registry.build("flow", cfg.flow)
     depth = registry.build("depth", cfg.depth)
-    mask = registry.build("mask", cfg.mask)
-    pose = registry.build("pose", cfg.pose)
+    seed = run_seed(cfg)
+    mask = registry.build("mask", seeded(cfg.mask, seed))
+    pose = registry.build("pose", seeded(cfg.pose, seed))
     if getattr(depth, "requires_sensor", False) and not sequence.has_depth:
         raise ConfigError(
             f"depth={cfg.depth.name} needs sensor depth but {sequence_label(cfg)} has none; "
@@ -119,7 +121,7 @@ def build_components(cfg: DictConfig):
 
 
 def build_mapper(cfg: DictConfig, intrinsics):
-    mapping_cfg = OmegaConf.to_container(cfg.mapping, resolve=True)
+    mapping_cfg = seeded(cfg.mapping, run_seed(cfg))
     if not mapping_cfg.pop("enabled", True):
         return None
     from dy3dgs.mapping.mapper import Mapper
@@ -146,6 +148,25 @@ def run_identity(cfg: DictConfig) -> str:
     return records.config_hash(resolved)
 
 
+def check_ground_truth(sequence) -> None:
+    """Parse the sequence's ground truth before the first frame (a corrupt file fails now, naming its line, not
+    after the run) and check that it covers some of the frames (else no frame could be evaluated).
+
+    Only the evaluation reads what this parses: nothing here is handed to the tracker.
+    """
+    trajectory = sequence.ground_truth().trajectory
+    if trajectory is None or len(trajectory) == 0 or len(sequence) == 0:
+        return
+    times = sequence.timestamps()
+    start, end = float(trajectory.timestamps[0]), float(trajectory.timestamps[-1])
+    slack = 0.02  # s: evaluation associates frames with ground-truth poses within this (TUM's associate.py)
+    if not ((times >= start - slack) & (times <= end + slack)).any():
+        raise DatasetError(
+            f"{sequence.ground_truth().extras.get('folder', sequence.label)}: the ground truth spans "
+            f"{start:.3f}..{end:.3f} s but the frames {times[0]:.3f}..{times[-1]:.3f} s, so no frame could be "
+            f"evaluated; check that the ground-truth file belongs to this sequence")
+
+
 def _mean(values) -> float | None:
     return float(np.mean(values)) if len(values) else None
 
@@ -159,16 +180,18 @@ def run(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     from dy3dgs.report import records
     from dy3dgs.tracking.tracker import Tracker
 
+    check_config(cfg)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     run_id = run_identity(cfg)
     variant = variant_of(cfg)
     label = sequence_label(cfg)
-    np.random.seed(int(cfg.seed) + int(cfg.repeat))
+    np.random.seed(run_seed(cfg))  # for anything left on numpy's global generator; components get seeded()
 
     sequence, flow, depth, mask, pose = build_components(cfg)
+    check_ground_truth(sequence)
     intrinsics = sequence.intrinsics
-    tracking_cfg = OmegaConf.to_container(cfg.tracking, resolve=True)
+    tracking_cfg = seeded(cfg.tracking, run_seed(cfg))
     tracker = Tracker(intrinsics, flow, depth, mask, pose, **tracking_cfg)
     mapper = build_mapper(cfg, intrinsics)
     if mapper is not None:
@@ -316,6 +339,8 @@ def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tr
         "seed": int(cfg.seed),
         "sequence_seed": cfg.seq.get("seed"),
         "repeat": int(cfg.repeat),
+        "run_seed": run_seed(cfg),
+        "data_kind": sequence.data_kind,
         "frames": state.frames_done,
         "frames_in_sequence": len(sequence),
         "skipped_frames": state.skipped_frames + int(getattr(sequence, "skipped_frames", 0)),
@@ -340,6 +365,7 @@ def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tr
         _plot_trajectory(ground_truth.trajectory, est, out_dir / "trajectory.png", monocular)
     metrics["provenance"] = records.provenance()
     metrics["config_hash"] = run_id
+    metrics["cell_hash"] = records.cell_identity(OmegaConf.to_container(cfg, resolve=True))
     records.write_json_atomic(out_dir / "metrics.json", metrics)
     records.append_record(Path(str(cfg.records_dir)), metrics)
     return metrics

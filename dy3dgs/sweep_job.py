@@ -20,9 +20,23 @@ from dy3dgs.errors import DatasetError, Dy3dgsError
 log = logging.getLogger(__name__)
 
 
+def config_data_kind(cfg: DictConfig) -> str:
+    """The data kind of a run whose sequence could not be opened: generated ('synthetic') for the synthetic
+    dataset, else what the folder's marker says ('unknown' when there is no folder)."""
+    from dy3dgs.data.marker import data_kind_of
+
+    if str(cfg.seq.name) == "synthetic":
+        return "synthetic"
+    path = cfg.seq.get("path") if "path" in cfg.seq else None
+    return data_kind_of(str(path)) if path and Path(str(path)).is_dir() else "unknown"
+
+
 def _failure_record(cfg: DictConfig, run_id: str, status: str, error: str) -> dict[str, Any]:
+    from omegaconf import OmegaConf
+
     from dy3dgs.pipeline import sequence_label, variant_label, variant_of
     from dy3dgs.report import records
+    from dy3dgs.run_config import run_seed
 
     variant = variant_of(cfg)
     return {
@@ -35,7 +49,11 @@ def _failure_record(cfg: DictConfig, run_id: str, status: str, error: str) -> di
         "variant_label": variant_label(variant),
         **{f"variant_{axis}": name for axis, name in variant.items()},
         "seed": int(cfg.seed),
+        "sequence_seed": cfg.seq.get("seed"),
         "repeat": int(cfg.repeat),
+        "run_seed": run_seed(cfg),
+        "data_kind": config_data_kind(cfg),
+        "cell_hash": records.cell_identity(OmegaConf.to_container(cfg, resolve=True)),
         "provenance": records.provenance(),
     }
 
@@ -44,7 +62,9 @@ def run_job(cfg: DictConfig, out_dir: Path, in_sweep: bool) -> dict[str, Any] | 
     """Run `cfg` into `out_dir` unless its record is complete; returns the metrics (None when skipped)."""
     from dy3dgs.pipeline import run, run_identity
     from dy3dgs.report import records
+    from dy3dgs.run_config import check_config
 
+    check_config(cfg)  # a typo'd `+key=` fails the whole sweep, never one recorded cell after another
     records_dir = Path(str(cfg.records_dir))
     run_id = run_identity(cfg)
     if in_sweep and records.is_complete(records_dir, run_id):

@@ -36,4 +36,4 @@ nan_lr_factor: 0.5            # learning rates are multiplied by this after each
 final_iterations: 0           # extra steps over all keyframes at finish() (not counted in mapping_ms_per_kf)
 coalesce_backlog: true        # concurrent: keyframes queued behind newer ones are kept as views, not seeded/optimised
 torch_threads: 1              # torch.set_num_threads for the process (null: leave it); 1 leaves a core to tracking
-seed: 0                       # random view picks and splits
+seed: 0                       # random view picks and splits, added to the run's seed (seed + repeat)

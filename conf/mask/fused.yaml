@@ -19,3 +19,4 @@ halo_px: 4             # without dense depth: shrink the mask by this many px (t
 texture_percentile: 50 # flow evidence weighs fully at this percentile of the frame's texture, less below (null = off)
 flow: {}               # options of the flow cue (conf/mask/flow.yaml keys)
 depth: {}              # options of the depth cue (conf/mask/depth.yaml keys)
+seed: 0                # candidate subsampling and K-means initialisation, added to the run's seed (seed + repeat)

@@ -12,4 +12,4 @@ min_inliers: 40         # fewer inliers = failed solve
 min_inlier_ratio: 0.25  # lower inlier ratio = failed solve
 min_map_points: 40      # map correspondences needed to solve against the map
 map_ransac_px: 2.0      # RANSAC threshold for map correspondences (px)
-seed: 0                 # RNG seed
+seed: 0                 # RNG seed, added to the run's seed (seed + repeat)

@@ -28,4 +28,4 @@ render_fill_below: 0.0      # Gaussian-map render fills the map depth when point
                             # measured no more accurate than the point fill, at 28 % of the tracking FPS) ...
 render_fill_tolerance: 0.05 # ... scaled to the points, and only when it agrees with them (MAD of log depth ratio)
 point_fill_levels: 4        # holes of the map depth up to ~2^levels px from a map point are interpolated (0 = off)
-seed: 0                     # RNG seed
+seed: 0                     # RNG seed (point subsets), added to the run's seed (seed + repeat)

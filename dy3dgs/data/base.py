@@ -92,3 +92,20 @@ class Sequence(ABC):
     def raw_index(self, index: int) -> int:
         """Stored-frame index of a selected frame (for ground-truth masks)."""
         return self.raw_indices()[index]
+
+    def timestamps(self) -> np.ndarray:
+        """(N,) float64 seconds: the selected frames' timestamps (without decoding images where the reader keeps
+        its times; see `_raw_timestamp`)."""
+        return np.array([self._raw_timestamp(raw) for raw in self.raw_indices()], dtype=np.float64)
+
+    def _raw_timestamp(self, raw_index: int) -> float:
+        """A stored frame's timestamp (s). This default decodes the frame; readers that index times override it."""
+        return float(self._raw_frame(raw_index)[0])
+
+    @property
+    def data_kind(self) -> str:
+        """'synthetic' (the folder holds our generator's marker file) | 'real' | 'unknown' (no folder); see
+        dy3dgs.data.marker. Never inferred from a name."""
+        from dy3dgs.data.marker import data_kind_of
+
+        return data_kind_of(getattr(self, "root", None))

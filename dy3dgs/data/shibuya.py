@@ -150,6 +150,9 @@ class ShibuyaSequence(ReaderSequence):
     def _raw_count(self) -> int:
         return len(self._rows)
 
+    def _raw_timestamp(self, raw_index: int) -> float:
+        return float(self._timestamps[self._rows[raw_index]])
+
     def _raw_frame(self, raw_index: int) -> tuple[float, np.ndarray, np.ndarray | None]:
         row = self._rows[raw_index]
         path = self.root / "image_0" / self.all_images[row]

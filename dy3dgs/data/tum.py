@@ -159,6 +159,9 @@ class TumSequence(ReaderSequence):
     def _raw_count(self) -> int:
         return len(self._rgb_paths)
 
+    def _raw_timestamp(self, raw_index: int) -> float:
+        return float(self._timestamps[raw_index])
+
     @property
     def has_depth(self) -> bool:
         return self._depth_paths is not None

@@ -147,7 +147,8 @@ class FusedMask(MaskStrategy):
     halo_px: without a dense depth to snap to, shrink the mask by this many pixels instead (the flow's halo);
     texture_percentile: a pixel's flow evidence weighs fully when its texture (structure-tensor minimum
     eigenvalue) reaches this percentile of the frame's, proportionally less below (null = all pixels weigh 1);
-    flow: options of the flow cue (as conf/mask/flow.yaml); depth: options of the depth cue (conf/mask/depth.yaml).
+    flow: options of the flow cue (as conf/mask/flow.yaml); depth: options of the depth cue (conf/mask/depth.yaml);
+    seed: the candidate subsampling and K-means initialisation (a run adds its own seed: dy3dgs.run_config).
     """
 
     def __init__(self, threshold: float = 0.95, prior: float = 0.5, stay: float = 0.99,
@@ -156,7 +157,7 @@ class FusedMask(MaskStrategy):
                  depth_static_sharpness: float = 12.0, flow_miss: float = 0.2, depth_miss: float = 0.6, soft_factor: float = 0.6, objects: int | None = None,
                  max_objects: int = 4, max_samples: int = 1500, min_object_frac: float = 0.002,
                  segment_overlap: float = 0.5, halo_px: int = 4, texture_percentile: float | None = 50.0,
-                 flow: dict | None = None, depth: dict | None = None) -> None:
+                 flow: dict | None = None, depth: dict | None = None, seed: int = 0) -> None:
         if not 0.0 < threshold < 1.0:
             raise ConfigError(f"mask.threshold={threshold} must be in (0, 1) (the paper uses 0.95)")
         if not (0.0 < prior < 1.0 and 0.5 <= stay < 1.0):
@@ -185,7 +186,8 @@ class FusedMask(MaskStrategy):
         self._texture_cache: tuple[np.ndarray, np.ndarray] | None = None  # (image, its weights), the last one
         self.flow_cue = FlowMask(**(flow or {}))
         self.depth_cue = DepthMask(**(depth or {}))
-        self._rng = np.random.default_rng(0)
+        self.seed = int(seed)
+        self._rng = np.random.default_rng(self.seed)
 
     def choose_k(self, features: np.ndarray) -> int:
         """Number of K-means objects: `objects` when configured, else the k in 2..max_objects with the best
@@ -196,7 +198,7 @@ class FusedMask(MaskStrategy):
         best_k, best_score = 1, 0.5
         dist = pairwise_distances(sub)
         for k in range(2, min(self.max_objects, len(sub) - 1) + 1):
-            labels, _ = kmeans(sub, k)
+            labels, _ = kmeans(sub, k, self.seed)
             score = silhouette(dist, labels)
             if score > best_score:
                 best_k, best_score = k, score
@@ -231,7 +233,7 @@ class FusedMask(MaskStrategy):
         features = self._features(rows, cols, depth_sub, residual[sub], threshold[sub], h // 2, w // 2)
         pick = self._rng.choice(len(rows), min(self.max_samples, len(rows)), replace=False)
         k = self.choose_k(features[pick])
-        _, centres = kmeans(features[pick], k)
+        _, centres = kmeans(features[pick], k, self.seed)
         labels = (((features[:, None, :] - centres[None, :, :]) ** 2).sum(-1)).argmin(axis=1)
         n = np.bincount(labels, minlength=k).astype(np.float64)
         # the flow cue's evidence is weighed by texture: in a plain area the flow is interpolated from the

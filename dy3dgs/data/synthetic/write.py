@@ -14,6 +14,8 @@ Shibuya (`shibuya_synth_<preset>_<hash>/`), named as AirDOS-Shibuya's KITTI-styl
 Caching: the folder is generated under a temporary name and renamed into place after a completion marker
 (`.synthetic_complete.json`, holding the parameters and their hash) is written inside it, so a folder with a
 marker is always complete, a crash leaves only a temporary folder, and a second call returns at once.
+Every folder also holds `dy3dgs_synthetic.json` (generator, preset, layout, frames, seed): the marker readers
+report as `sequence.data_kind == "synthetic"` (dy3dgs.data.marker), so a stand-in under a real name is known.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from dy3dgs.data.marker import SYNTHETIC_MARKER, data_kind_of, write_marker
 from dy3dgs.data.synthetic.presets import SceneConfig, as_dict, resolve
 from dy3dgs.data.synthetic.recording import LAYOUT_INTRINSICS, TUM_EPOCH_S, Recording
 from dy3dgs.errors import ConfigError
@@ -66,6 +69,11 @@ def _parameters(preset: str, layout: str, frames: int, seed: int, config: SceneC
     return params
 
 
+def _marker_info(params: dict) -> dict:
+    """What the data-kind marker (dy3dgs.data.marker) records of a generated sequence."""
+    return {key: params[key] for key in ("generator_version", "preset", "layout", "frames", "seed")}
+
+
 def _digest(params: dict) -> str:
     return hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:10]
 
@@ -96,11 +104,14 @@ def write_sequence(out_dir: Path, preset: str = "walking", layout: str = "tum", 
     out_dir = Path(out_dir).expanduser()
     final = out_dir / (name or folder_name(preset, layout, digest))
     if _is_complete(final, digest):
+        if data_kind_of(final) == "synthetic" and not (final / SYNTHETIC_MARKER).exists():
+            write_marker(final, _marker_info(params))  # a cached folder from before the data-kind marker
         return final
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.parent / f".tmp-{final.name}-{uuid.uuid4().hex[:8]}"  # same file system: rename is atomic
     try:
         _write(tmp, final.name, config, layout, seed, workers)
+        write_marker(tmp, _marker_info(params))
         (tmp / MARKER).write_text(json.dumps(params | {"hash": digest}, indent=1, sort_keys=True))
         if final.exists() and not _is_complete(final, digest):
             shutil.rmtree(final)  # a stale folder of other parameters under a fixed `name`
