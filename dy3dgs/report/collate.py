@@ -198,6 +198,7 @@ class Cell:
     seeds: tuple = ()
     measured: bool = False
     is_average: bool = False  # a row's Avg.: its `seeds` are the seeds of each averaged cell
+    on: tuple = ()  # what else the figure depends on, for ranking like with like (speed: data kind and device)
 
     @property
     def runs(self) -> int:

@@ -80,12 +80,12 @@ class Table:
         for column in self.columns:
             candidates = {index: row.cells[column.key] for index, row in enumerate(self.rows)
                           if not row.published and column.key in row.cells and row.cells[column.key].rankable}
-            data = [repr(cell.seeds) for cell in candidates.values()]
+            data = [repr((cell.on, cell.seeds)) for cell in candidates.values()]
             if not data:
                 continue
             common = max(sorted(set(data)), key=data.count)
             printed = {index: round(cell.mean, self.decimals) for index, cell in candidates.items()
-                       if repr(cell.seeds) == common}
+                       if repr((cell.on, cell.seeds)) == common}
             if len(printed) < 2:
                 continue
             best = sorted(set(printed.values()), reverse=column.higher_is_better)[:3]
@@ -285,8 +285,7 @@ def speed_table(frame, published: PublishedTable | None) -> Table:
                 values = members[key].tolist() if key in members else []
                 cell = collate.aggregate([v for v in values if v is not None and not _isnan(v)],
                                          seeds=members["seed_key"], measured=True)
-                # same data for the ranks: the same dataset, device and seeds
-                cell.seeds = (label.split(" on ", 1)[1], cell.seeds)
+                cell.on = (label.split(" on ", 1)[1],)  # rank like with like: same data kind and device
                 cells[key] = cell if cell.n else Cell()
             rows.append(Row(method=label, group=MEASURED_GROUP, published=False, cells=cells,
                             provenance=collate.provenance_of(members)))

@@ -269,3 +269,16 @@ def test_empty_records_still_give_the_published_tables(tmp_path):
     assert "make ablation experiment=synthetic launcher=parallel" in (out / "synthetic.tex").read_text()
     assert "make ablation experiment=paper_tum" in (out / "README.md").read_text()
     assert tables.main(["--records", str(tmp_path / "absent"), "--out", str(out)]) == 2
+
+
+def test_speed_rows_on_other_devices_are_not_ranked_together(tmp_path):
+    d = tmp_path / "records"
+    _record(d, "synth_box", "fused", 0, 1.0, tracking_fps=10.0)
+    _record(d, "synth_box", "flow", 0, 1.0, tracking_fps=20.0)
+    _record(d, "synth_box", "none", 0, 1.0, tracking_fps=90.0,
+            provenance={"git_commit": "c" * 40, "device": "NVIDIA H100", "date": "2026-12-12T11:00:00+00:00"})
+    frame = _csv(_table(d, "speed"))
+    assert frame.loc["Ours (flow+single_pass) on synthetic [cpu]", "tracking_fps_rank"] == "1"
+    assert frame.loc["Ours (fused+single_pass) on synthetic [cpu]", "tracking_fps_rank"] == "2"
+    assert frame.loc["Ours (none+single_pass) on synthetic [NVIDIA H100]", "tracking_fps_rank"] == ""
+    assert frame.loc["Ours (flow+single_pass) on synthetic [cpu]", "tracking_fps_seeds"] == "-"
