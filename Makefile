@@ -5,12 +5,17 @@ experiment ?= quick
 repeats ?= 1
 launcher ?= basic
 SEQ ?=
+# PyTorch's CPU-only wheels; `make setup` falls back to the default index where this one cannot be reached
+TORCH_CPU_INDEX ?= https://download.pytorch.org/whl/cpu
 
 .PHONY: setup test test-slow bench ablation tables data clean-cache
 
-setup:  ## torch CPU 2.13.0 first (a bare `torch` would pull a CUDA build), then the package and its dev extras
-	$(PIP) install torch==2.13.0
+setup:  ## torch 2.13.0's CPU build first (a bare `torch` pulls a CUDA build), then the package and its dev extras
+	$(PIP) install --timeout 15 --retries 0 --index-url $(TORCH_CPU_INDEX) torch==2.13.0 || { \
+	  echo "setup: $(TORCH_CPU_INDEX) cannot be reached; installing torch==2.13.0 from the default index" >&2; \
+	  $(PIP) install torch==2.13.0; }
 	$(PIP) install -e ".[dev]"
+	@$(PYTHON) -c "import torch; print('setup: torch', torch.__version__, 'CPU build' if torch.version.cuda is None else 'CUDA ' + torch.version.cuda + ' build (several GB of GPU libraries)')"
 
 test:  ## the fast suite: what .ci/run runs (under 15 minutes on 2 cores)
 	$(PYTHON) -m pytest -q -x tests

@@ -34,11 +34,32 @@ def summary_line(metrics: dict[str, Any]) -> str:
     )
 
 
+def choices(kind: str, conf: Path | None = None) -> dict[str, str]:
+    """What `GROUP=NAME` accepts for a component kind: the conf/GROUP/NAME.yaml files, each with the description
+    of the component it builds (or, where the file picks a component under another name, such as
+    seq=synth_walking building the synthetic dataset, the file's first comment line)."""
+    import yaml
+
+    from dy3dgs.run_config import CONF
+
+    described = registry.available(kind)
+    out = {}
+    for path in sorted((conf or CONF).joinpath(registry.CONFIG_GROUP[kind]).glob("*.yaml")):
+        text = path.read_text()
+        data = yaml.safe_load(text) or {}
+        if isinstance(data, dict) and data.get("name") == path.stem and path.stem in described:
+            out[path.stem] = described[path.stem]
+        else:
+            comment = next((line.lstrip("# ").strip() for line in text.splitlines() if line.startswith("#")), "")
+            out[path.stem] = comment
+    return out
+
+
 def _cmd_list(_: argparse.Namespace) -> int:
     for kind in registry.KINDS:
         group = registry.CONFIG_GROUP[kind]
         print(f"{kind} (choose with {group}=NAME):")
-        for name, description in registry.available(kind).items():
+        for name, description in choices(kind).items():
             print(f"  {name:<20} {description}")
     return 0
 
@@ -77,7 +98,7 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     from dy3dgs.data.synthetic import write_sequence
 
     path = write_sequence(Path(args.out), preset=args.preset, layout=args.layout, frames=args.frames,
-                          seed=args.seed, name=args.name, **_knobs(args.set or []))
+                          seed=args.seed, name=args.name, progress=True, **_knobs(args.set or []))
     print(path)
     return 0
 

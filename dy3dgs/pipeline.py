@@ -171,12 +171,16 @@ def _mean(values) -> float | None:
     return float(np.mean(values)) if len(values) else None
 
 
-def run(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
+def run(cfg: DictConfig, out_dir: Path, progress: bool = True) -> dict[str, Any]:
     """Run one sequence with one variant, write its outputs into `out_dir`, append its record, return metrics.
+
+    progress: show frames done, rate and time left on a terminal (dy3dgs.progress; never in logs or CI); sweeps
+    pass False.
 
     Raises Dy3dgsError for the user's mistakes (bad data, bad config) before any output is written.
     """
     from dy3dgs.eval.memory import PeakMemory
+    from dy3dgs.progress import Progress
     from dy3dgs.report import records
     from dy3dgs.tracking.tracker import Tracker
 
@@ -204,8 +208,8 @@ def run(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     memory = PeakMemory()
     wall_start = time.perf_counter()
     try:
-        with memory, _interrupts_as_exceptions():
-            _track_sequence(cfg, sequence, tracker, mapper, state, mask_scores)
+        with memory, _interrupts_as_exceptions(), Progress(len(sequence), label, enabled=progress) as shown:
+            _track_sequence(cfg, sequence, tracker, mapper, state, mask_scores, shown)
             mapping_summary = mapper.finish() if mapper is not None else None
     except (KeyboardInterrupt, RunInterrupted) as exc:
         status, error = "partial", f"interrupted ({type(exc).__name__})"
@@ -218,8 +222,9 @@ def run(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
                           state, mask_scores, memory, wall_start, status, error, wall_s=wall_s)
 
 
-def _track_sequence(cfg, sequence, tracker, mapper, state: RunState, mask_scores: "_MaskScoring") -> None:
-    """The main loop: every frame through the tracker; keyframes to the mapper."""
+def _track_sequence(cfg, sequence, tracker, mapper, state: RunState, mask_scores: "_MaskScoring",
+                    shown) -> None:
+    """The main loop: every frame through the tracker; keyframes to the mapper; `shown` told each frame."""
     from dy3dgs.mapping.mapper import Keyframe
 
     skip_bad = str(cfg.bad_frames) == "skip"
@@ -238,6 +243,7 @@ def _track_sequence(cfg, sequence, tracker, mapper, state: RunState, mask_scores
         for stage, ms in result.timings_ms.items():
             state.stage_ms.setdefault(stage, []).append(ms)
         state.frames_done += 1
+        shown.update(index + 1)
         if index > 0:  # frame 0 has no flow and so no mask estimate
             mask_scores.add(index, result.mask)
         if result.is_keyframe:

@@ -71,7 +71,7 @@ def run_job(cfg: DictConfig, out_dir: Path, in_sweep: bool) -> dict[str, Any] | 
         log.info("cell %s already complete: not run again", run_id)
         return None
     try:
-        return run(cfg, out_dir)
+        return run(cfg, out_dir, progress=not in_sweep)
     except DatasetError as exc:
         if not in_sweep:
             raise

@@ -10,6 +10,23 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 CONF = REPO / "conf"
+# Real files whose licences allow a copy (TUM RGB-D, CC BY 4.0; evo's test trajectories, GPL-3.0), with their
+# sources in tests/data/README.md, so that a user's clone runs the checks that read them.
+TEST_DATA = REPO / "tests" / "data"
+# The rest of the project's reference data (Sintel, SPyNet weights, M3DGR, DSO): only on the project's machines.
+SHARED_REAL = REPO.parent / "shared" / "data" / "real"
+
+
+def real_data(*parts: str) -> Path:
+    """A real reference file: from tests/data, else from ../shared/data/real; the test skips when neither has it."""
+    import pytest
+
+    for root in (TEST_DATA, SHARED_REAL):
+        path = root.joinpath(*parts)
+        if path.exists():
+            return path
+    pytest.skip(f"{'/'.join(parts)} absent from tests/data and ../shared (the shared data is only on the "
+                f"project's machines)")
 
 
 def compose_config(overrides: list[str] | None = None, tmp: Path | None = None):

@@ -46,7 +46,25 @@ def test_unknown_option_and_wrong_type_are_one_line_errors():
 def test_cli_list_prints_every_kind():
     proc = subprocess.run([sys.executable, "-m", "dy3dgs.cli", "list"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    for kind, names in EXPECTED.items():
+    # the synthetic dataset is chosen through its configs (seq=synth_walking, ...), not by its component name
+    listed = EXPECTED | {"dataset": {"tum", "bonn", "shibuya", "synth_walking", "bonn_balloon2"}}
+    for kind, names in listed.items():
         assert f"{kind} (choose with" in proc.stdout
         for name in names:
             assert f"  {name} " in proc.stdout
+
+
+def test_cli_list_names_only_what_a_config_can_choose():
+    """Every NAME it prints under `GROUP=NAME` is a conf/GROUP/NAME.yaml (`seq=synthetic` is not one)."""
+    from repo_testing import CONF
+
+    proc = subprocess.run([sys.executable, "-m", "dy3dgs.cli", "list"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    group = None
+    for line in proc.stdout.splitlines():
+        if line.endswith("=NAME):"):
+            group = line.split("choose with ")[1].split("=")[0]
+        elif line.startswith("  "):
+            name = line.split()[0]
+            assert (CONF / group / f"{name}.yaml").is_file(), f"`dy3dgs list` offers {group}={name}"
+    assert "  synthetic " not in proc.stdout

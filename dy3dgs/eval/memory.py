@@ -1,9 +1,10 @@
-"""Peak memory of a block of code: process peak RSS (MB) and, on a GPU, the CUDA peak allocated (MB).
+"""Peak memory of a run: the process's peak RSS (MB) and, on a GPU, the CUDA peak allocated (MB).
 
-RSS comes from Linux's /proc/self/status (VmHWM, the resident high-water mark) without psutil. On entry the
-high-water mark is reset where the kernel allows it (writing "5" to /proc/self/clear_refs), so the peak belongs
-to the block; where it does not, the peak is the process's since start (`rss_reset` says which). Elsewhere
-`resource.getrusage` (process lifetime) is the fallback. MB = 2**20 bytes.
+The RSS figure is the process's true high-water mark since it started: the larger of Linux's VmHWM
+(/proc/self/status) and `resource.getrusage(RUSAGE_SELF).ru_maxrss`, which is what `/usr/bin/time` reports. It is
+never reset to the start of a block: a run's memory includes what it loaded and generated before its first
+frame, and a reset figure (VmHWM after /proc/self/clear_refs) came out below the process's real peak (436 vs
+673 MB on the default run). MB = 2**20 bytes.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ import sys
 from pathlib import Path
 
 _STATUS = Path("/proc/self/status")
-_CLEAR_REFS = Path("/proc/self/clear_refs")
 
 
 def _status_kb(field: str) -> float | None:
@@ -33,21 +33,10 @@ def current_rss_mb() -> float | None:
 
 
 def peak_rss_mb() -> float:
-    """Peak resident set size (MB): VmHWM since the last reset, else the process lifetime's (getrusage)."""
-    kb = _status_kb("VmHWM")
-    if kb is None:
-        # ru_maxrss is KB on Linux, bytes on macOS.
-        kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / (1024.0 if sys.platform == "darwin" else 1.0)
-    return kb / 1024.0
-
-
-def reset_peak_rss() -> bool:
-    """Reset the kernel's RSS high-water mark to the current RSS; False where not permitted/supported."""
-    try:
-        _CLEAR_REFS.write_text("5")
-    except OSError:
-        return False
-    return True
+    """The process's peak resident set size since it started (MB): max(VmHWM, ru_maxrss)."""
+    # ru_maxrss is KB on Linux, bytes on macOS; it survives a VmHWM reset by anything else in the process
+    rusage_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / (1024.0 if sys.platform == "darwin" else 1.0)
+    return max(_status_kb("VmHWM") or 0.0, rusage_kb) / 1024.0
 
 
 def _cuda():
@@ -62,7 +51,8 @@ def _cuda():
 
 
 class PeakMemory:
-    """`with PeakMemory() as mem: ...` then `mem.peak_rss_mb`, `mem.cuda_peak_mb` (None without a GPU).
+    """`with PeakMemory() as mem: ...` then `mem.peak_rss_mb` (the process's high-water mark, see the module
+    docstring), `mem.cuda_peak_mb` (the block's CUDA peak; None without a GPU).
 
     Peaks are read on exit (also when the block raises); `as_dict()` gives the record fields.
     """
@@ -70,10 +60,8 @@ class PeakMemory:
     def __init__(self) -> None:
         self.peak_rss_mb: float | None = None
         self.cuda_peak_mb: float | None = None
-        self.rss_reset = False
 
     def __enter__(self) -> "PeakMemory":
-        self.rss_reset = reset_peak_rss()
         cuda = _cuda()
         if cuda is not None:
             cuda.reset_peak_memory_stats()

@@ -15,10 +15,6 @@ from dy3dgs.data.bonn import (BONN_CAMERA, MARKER_TRANSFORM_SCALE, T_M_PUBLISHED
 from dy3dgs.data.tum import TUM_CAMERAS, TumSequence
 from dy3dgs.errors import ConfigError
 
-REPO = Path(__file__).resolve().parents[2]
-SHARED = REPO.parent / "shared"
-REAL = SHARED / "data" / "real"
-
 
 def test_reads_frames_depth_and_timestamps(tmp_path):
     folder = tmp_path / "rgbd_dataset_freiburg3_walking_xyz"
@@ -171,12 +167,11 @@ def test_bonn_marker_transform_is_projected_to_a_rotation():
     assert MARKER_TRANSFORM_SCALE == pytest.approx(1.0593, abs=1e-4)
 
 
-# --- the real TUM files in ../shared ------------------------------------------------------------------------
+# --- the real TUM files in tests/data (else ../shared) ----------------------------------------------------------
 def _real(*parts: str) -> Path:
-    path = REAL.joinpath(*parts)
-    if not path.exists():
-        pytest.skip(f"{path} absent (the shared reference data is only on the project's machines)")
-    return path
+    from repo_testing import real_data
+
+    return real_data(*parts)
 
 
 @pytest.mark.parametrize("name,rows,dropped", [("freiburg1_xyz-groundtruth.txt", 3000, 0),

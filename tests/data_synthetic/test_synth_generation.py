@@ -21,7 +21,7 @@ def test_same_seed_gives_identical_bytes_and_another_seed_differs(tmp_path):
     b = write_sequence(tmp_path / "b", "balloon", "tum", frames=3, seed=7, workers=2)  # worker count is irrelevant
     c = write_sequence(tmp_path / "c", "balloon", "tum", frames=3, seed=8, workers=1)
     files_a, files_b, files_c = _files(a), _files(b), _files(c)
-    assert len(files_a) == 3 * 3 + 3 + 1  # rgb, depth, mask per frame; 3 text files; the marker
+    assert len(files_a) == 3 * 3 + 3 + 2  # rgb, depth, mask per frame; 3 text files; completion and data-kind markers
     assert files_a == files_b
     def images(files):
         return {v for k, v in files.items() if k.startswith("rgb/")}

@@ -18,10 +18,10 @@ from dy3dgs.eval.ate import EvaluationError, ate, ate_keyframes, restrict_to_tim
 from dy3dgs.eval.trajectory_io import read_tum_trajectory
 from dy3dgs.geometry import invert, se3_exp
 from dy3dgs.types import Trajectory
+from repo_testing import TEST_DATA
 
-REPO = Path(__file__).resolve().parents[2]
-SHARED = REPO.parent / "shared"
-TUM_TRAJ = SHARED / "data" / "real" / "tum_trajectories"
+# evo's own test trajectories (GPL-3.0) on TUM ground truth (CC BY 4.0), copied with their sources
+TUM_TRAJ = TEST_DATA / "tum_trajectories"
 
 # (ground truth, estimate, alignment, evo_ape flag, the figure ../shared/README.md lists for evo 1.38.1)
 EVO_CASES = [

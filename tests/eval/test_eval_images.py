@@ -77,12 +77,11 @@ def test_matches_scikit_image_on_a_real_frame():
     """Wang et al.'s SSIM as scikit-image computes it (Gaussian sigma 1.5, population covariance), which crops
     the 5-pixel border that our masked mean keeps: equal on the interior."""
     metrics = pytest.importorskip("skimage.metrics")
-    from pathlib import Path
-
-    frame = Path(__file__).resolve().parents[2].parent / "shared/data/real/tum_frame/1341846313.553992.png"
-    if not frame.exists():
-        pytest.skip(f"real TUM frame absent ({frame})")
     import cv2
+
+    from repo_testing import real_data
+
+    frame = real_data("tum_frame", "1341846313.553992.png")
 
     a = cv2.cvtColor(cv2.imread(str(frame)), cv2.COLOR_BGR2RGB)
     b = np.clip(a + np.random.default_rng(0).normal(0, 12, a.shape), 0, 255).astype(np.uint8)

@@ -58,9 +58,31 @@ def test_peak_memory_sees_a_large_allocation():
     block.close()
     assert mem.peak_rss_mb is not None and mem.peak_rss_mb >= 40.0
     if baseline is not None:
-        assert mem.peak_rss_mb >= baseline + 30.0 or not mem.rss_reset
+        assert mem.peak_rss_mb >= baseline + 30.0
     assert mem.cuda_peak_mb is None or mem.cuda_peak_mb >= 0.0
     assert set(mem.as_dict()) == {"mem_peak_mb", "cuda_peak_mb"}
+
+
+def _touch_mb(mb: int) -> None:
+    """Make the RSS peak at least `mb` above now: a fresh anonymous mapping, every page written, then freed."""
+    block = mmap.mmap(-1, mb * 2**20)
+    for offset in range(0, len(block), mmap.PAGESIZE):
+        block[offset] = 1
+    block.close()
+
+
+def test_peak_memory_is_the_process_high_water_mark():
+    """What the process used before the block (loading, generating the sequence) counts: the figure is the
+    process's peak, as /usr/bin/time and getrusage report it, never a peak reset at the block's start."""
+    import resource
+
+    before = current_rss_mb()
+    _touch_mb(120)
+    with PeakMemory() as mem:
+        pass
+    assert mem.peak_rss_mb >= resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0 - 1e-6
+    if before is not None:
+        assert mem.peak_rss_mb >= before + 100.0
 
 
 class _FakeCuda:

@@ -13,9 +13,6 @@ from dy3dgs.report import records
 from dy3dgs.geometry import pose_from_tq, se3_exp
 from dy3dgs.types import Trajectory
 
-REPO = Path(__file__).resolve().parents[2]
-SHARED = REPO.parent / "shared"
-
 
 def _trajectory(n=25, seed=0):
     rng = np.random.default_rng(seed)
@@ -66,9 +63,9 @@ def test_interrupted_write_leaves_previous_file_and_no_temp(tmp_path, monkeypatc
 
 
 def test_reads_real_tum_ground_truth():
-    path = SHARED / "data" / "real" / "tum_trajectories" / "freiburg1_xyz-groundtruth.txt"
-    if not path.exists():
-        pytest.skip(f"real TUM trajectories absent ({path.parent})")
+    from repo_testing import real_data
+
+    path = real_data("tum_trajectories", "freiburg1_xyz-groundtruth.txt")
     traj = read_tum_trajectory(path)
     assert len(traj) == sum(1 for line in path.read_text().splitlines() if line and not line.startswith("#"))
     assert traj.timestamps[0] == pytest.approx(1305031098.6659)

@@ -26,8 +26,11 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
+import time
 import uuid
 from pathlib import Path
+from typing import Callable
 
 import cv2
 import numpy as np
@@ -37,6 +40,7 @@ from dy3dgs.data.synthetic.presets import SceneConfig, as_dict, resolve
 from dy3dgs.data.synthetic.recording import LAYOUT_INTRINSICS, TUM_EPOCH_S, Recording
 from dy3dgs.errors import ConfigError
 from dy3dgs.geometry import rotation_to_quat
+from dy3dgs.progress import Progress
 
 GENERATOR_VERSION = 1  # bump when the output of the same parameters changes: it invalidates caches
 MARKER = ".synthetic_complete.json"
@@ -86,7 +90,8 @@ def _is_complete(folder: Path, digest: str) -> bool:
 
 
 def write_sequence(out_dir: Path, preset: str = "walking", layout: str = "tum", frames: int | None = None,
-                   seed: int = 0, name: str | None = None, workers: int | None = None, **knobs) -> Path:
+                   seed: int = 0, name: str | None = None, workers: int | None = None, progress: bool = False,
+                   **knobs) -> Path:
     """Generate (or find cached) one sequence folder inside `out_dir` and return its path.
 
     preset: a key of PRESETS; layout: "tum" | "bonn" | "shibuya"; frames: count (None = the preset's 300);
@@ -94,7 +99,8 @@ def write_sequence(out_dir: Path, preset: str = "walking", layout: str = "tum", 
     exposure_drift, trajectory, trajectory_scale, depth_range_m, depth_holes, fps, supersample);
     name: the folder's name (or relative path) instead of the default `<layout prefix>_<preset>_<hash>`, e.g.
     "rgbd_bonn_balloon2" or "TartanAir_shibuya/RoadCrossing03" for a stand-in of a real sequence under a data root; workers: processes rendering frames (None = up to 2 when there are
-    many frames; does not change the output).
+    many frames; does not change the output); progress: show frames written, rate and time left on a terminal
+    (dy3dgs.progress: never in logs or CI).
     """
     if layout not in LAYOUT_INTRINSICS:
         raise ConfigError(f"unknown synthetic layout {layout!r}; layouts are: {', '.join(LAYOUT_INTRINSICS)}")
@@ -110,7 +116,8 @@ def write_sequence(out_dir: Path, preset: str = "walking", layout: str = "tum", 
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.parent / f".tmp-{final.name}-{uuid.uuid4().hex[:8]}"  # same file system: rename is atomic
     try:
-        _write(tmp, final.name, config, layout, seed, workers)
+        with Progress(config.frames, f"writing {final.name}", enabled=progress) as shown:
+            _write(tmp, final.name, config, layout, seed, workers, shown)
         write_marker(tmp, _marker_info(params))
         (tmp / MARKER).write_text(json.dumps(params | {"hash": digest}, indent=1, sort_keys=True))
         if final.exists() and not _is_complete(final, digest):
@@ -126,7 +133,8 @@ def write_sequence(out_dir: Path, preset: str = "walking", layout: str = "tum", 
     return final
 
 
-def _write(folder: Path, name: str, config: SceneConfig, layout: str, seed: int, workers: int | None) -> None:
+def _write(folder: Path, name: str, config: SceneConfig, layout: str, seed: int, workers: int | None,
+           shown: Progress) -> None:
     recording = Recording(config, layout, config.frames, seed)
     if layout == "shibuya":
         for sub in ("image_0", "depth_0", "dynamic_mask_0"):
@@ -139,13 +147,17 @@ def _write(folder: Path, name: str, config: SceneConfig, layout: str, seed: int,
     n_workers = workers if workers is not None else (min(2, os.cpu_count() or 1) if config.frames >= 60 else 1)
     chunks = [list(range(i, config.frames, n_workers)) for i in range(n_workers)]
     if n_workers <= 1:
-        _write_frames(folder, config, layout, seed, chunks[0])
+        _write_frames(folder, config, layout, seed, chunks[0], shown.update)
     else:
-        _write_in_subprocesses(folder, config, layout, seed, chunks)
+        _write_in_subprocesses(folder, config, layout, seed, chunks, shown)
+
+
+def _frames_written(folder: Path, layout: str) -> int:
+    return sum(1 for _ in (folder / ("image_0" if layout == "shibuya" else "rgb")).iterdir())
 
 
 def _write_in_subprocesses(folder: Path, config: SceneConfig, layout: str, seed: int,
-                           chunks: list[list[int]]) -> None:
+                           chunks: list[list[int]], shown: Progress) -> None:
     """Render the chunks of frames in parallel `python -m dy3dgs.data.synthetic.worker` processes.
 
     Plain subprocesses rather than multiprocessing: fork would copy a caller's locked threads (torch, a mapper),
@@ -153,25 +165,35 @@ def _write_in_subprocesses(folder: Path, config: SceneConfig, layout: str, seed:
     package_root = str(Path(__file__).resolve().parents[3])
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [package_root, os.environ.get("PYTHONPATH")])),
                OMP_NUM_THREADS="1")
-    jobs = []
+    jobs, logs = [], []
     for chunk in chunks:
         job = json.dumps({"folder": str(folder), "config": as_dict(config), "layout": layout, "seed": seed,
                           "indices": chunk})
+        logs.append(tempfile.TemporaryFile("w+"))  # a file, not a pipe: nobody reads while the workers run
         jobs.append(subprocess.Popen([sys.executable, "-m", "dy3dgs.data.synthetic.worker", job], env=env,
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
+                                     stdout=subprocess.DEVNULL, stderr=logs[-1], text=True))
+    while any(process.poll() is None for process in jobs):
+        if shown.enabled:
+            shown.update(_frames_written(folder, layout))
+        time.sleep(0.2)
+    shown.update(_frames_written(folder, layout))
     failures = []
-    for process in jobs:
-        _, stderr = process.communicate()
+    for process, log_file in zip(jobs, logs):
+        log_file.seek(0)
+        stderr = log_file.read()
+        log_file.close()
         if process.returncode != 0:
             failures.append(stderr.strip().splitlines()[-1] if stderr.strip() else f"exit {process.returncode}")
     if failures:
         raise RuntimeError(f"synthetic frame worker failed while writing {folder}: {failures[0]}")
 
 
-def _write_frames(folder: Path, config: SceneConfig, layout: str, seed: int, indices: list[int]) -> int:
-    """Render and write frames `indices` (in a worker process or in-line); returns how many."""
+def _write_frames(folder: Path, config: SceneConfig, layout: str, seed: int, indices: list[int],
+                  done: Callable[[int], None] | None = None) -> int:
+    """Render and write frames `indices` (in a worker process or in-line); returns how many. `done(count)` is
+    called after each frame."""
     recording = Recording(config, layout, config.frames, seed)
-    for i in indices:
+    for count, i in enumerate(indices, start=1):
         frame = recording.frame(i)
         bgr = np.ascontiguousarray(frame.rgb[..., ::-1])
         mask = frame.mask.astype(np.uint8) * 255
@@ -185,6 +207,8 @@ def _write_frames(folder: Path, config: SceneConfig, layout: str, seed: int, ind
             _imwrite(folder / "rgb" / rgb_name, bgr)
             _imwrite(folder / "depth" / depth_name, np.rint(frame.depth * 5000.0).astype(np.uint16))
             _imwrite(folder / "dynamic_mask" / rgb_name, mask)
+        if done is not None:
+            done(count)
     return len(indices)
 
 
