@@ -7,8 +7,13 @@ launcher ?= basic
 SEQ ?=
 # PyTorch's CPU-only wheels; `make setup` falls back to the default index where this one cannot be reached
 TORCH_CPU_INDEX ?= https://download.pytorch.org/whl/cpu
+# DSO, the peer of `method=dso`: an upstream checkout or tarball, an optional patch, and where to build it (the
+# runner's default place for the program is $(DSO_OUT)/build/bin/dso_dataset)
+DSO_SRC ?= ../shared/peers/dso/dso-7b0c99f.tar.gz
+DSO_PATCH ?= $(wildcard ../shared/peers/dso/compat.patch)
+DSO_OUT ?= $(or $(DY3DGS_CACHE),$(HOME)/.cache/dy3dgs)/dso
 
-.PHONY: setup test test-slow bench ablation tables data clean-cache
+.PHONY: setup test test-slow bench ablation tables data clean-cache dso
 
 setup:  ## torch 2.13.0's CPU build first (a bare `torch` pulls a CUDA build), then the package and its dev extras
 	$(PIP) install --timeout 15 --retries 0 --index-url $(TORCH_CPU_INDEX) torch==2.13.0 || { \
@@ -39,3 +44,6 @@ export-records:  ## commit a local folder's runs as results/records/<EXPERIMENT>
 
 data:  ## download and verify sequences: make data SEQ="tum_fr3_walking_xyz bonn_balloon2"
 	$(PYTHON) -m dy3dgs.cli download $(SEQ)
+
+dso:  ## build DSO's dso_dataset without its GUI: make dso [DSO_SRC=checkout-or-tarball] [DSO_PATCH=file] [DSO_OUT=dir]
+	scripts/build_dso.sh "$(DSO_SRC)" "$(DSO_OUT)" $(DSO_PATCH)

@@ -1,6 +1,7 @@
 # dy3dgs run recipe: one sequence through one variant of the tracker and mapper.
 # Every group below is one axis of the ablation; `python bench.py mask=flow pose=iterative seq=bonn_balloon2`.
 defaults:
+  - method: dy3dgs            # dy3dgs (ours) | dso (a peer: conf/method/, dy3dgs/peers/; `make dso` builds it)
   - seq: synth_walking        # what to run on (conf/seq/); the default is generated on first use
   - flow: dis                 # optical flow backend
   - depth: map                # depth source: sensor | map | depth_anything_v2
@@ -28,6 +29,8 @@ repeat: 0
 bad_frames: stop
 # Write the run's plots and renders (turn off in quick sweeps).
 save_figures: true
+# Runs timed side by side in one process share this id (dy3dgs.peers.side_by_side); null otherwise.
+timing_group: null
 
 hydra:
   run:

@@ -58,12 +58,26 @@ def _interrupts_as_exceptions():
         signal.signal(signal.SIGINT, previous_int)
 
 
+def method_of(cfg: DictConfig) -> str:
+    """The run's method (conf/method/): "dy3dgs" (ours) or a peer's name ("dso"); a config without the group is
+    ours."""
+    method = cfg.get("method")
+    return str(method.name) if method is not None else "dy3dgs"
+
+
 def variant_of(cfg: DictConfig) -> dict[str, str]:
-    """The component names that make up this run's variant, e.g. {"mask": "fused", "pose": "single_pass", ...}."""
-    return {axis: str(cfg[axis].name) for axis in VARIANT_AXES}
+    """The method and component names that make up this run's variant, e.g. {"method": "dy3dgs", "mask": "fused",
+    "pose": "single_pass", ...}; a peer's (dy3dgs.peers.peer_variant) has "none" where it has no such component."""
+    if method_of(cfg) != "dy3dgs":
+        from dy3dgs.peers import peer_variant
+
+        return peer_variant(cfg)
+    return {"method": "dy3dgs", **{axis: str(cfg[axis].name) for axis in VARIANT_AXES}}
 
 
 def variant_label(variant: dict[str, str]) -> str:
+    if variant.get("method", "dy3dgs") != "dy3dgs":
+        return str(variant["method"])
     return f"{variant['mask']}+{variant['pose']}"
 
 
@@ -133,6 +147,9 @@ def build_mapper(cfg: DictConfig, intrinsics):
 
 # Settings that change where outputs go or how much is drawn, not what is computed: left out of the run's identity.
 NON_IDENTITY_KEYS = ("records_dir", "cache_dir", "data_root", "save_figures", "bad_frames")
+# Keys added after records existed: at these values they are left out of the identity, so that the records
+# written before them keep their ids (a resumed sweep does not run its finished cells again).
+IDENTITY_DEFAULTS = {"method": {"name": "dy3dgs"}, "timing_group": None}
 
 
 def run_identity(cfg: DictConfig) -> str:
@@ -140,9 +157,16 @@ def run_identity(cfg: DictConfig) -> str:
     record with this id exists."""
     from dy3dgs.report import records
 
+    if method_of(cfg) != "dy3dgs":
+        from dy3dgs.peers import peer_identity
+
+        return peer_identity(cfg)
     resolved = OmegaConf.to_container(cfg, resolve=True)
     for key in NON_IDENTITY_KEYS:
         resolved.pop(key, None)
+    for key, default in IDENTITY_DEFAULTS.items():
+        if key in resolved and resolved[key] == default:
+            del resolved[key]
     if isinstance(resolved.get("seq"), dict):
         resolved["seq"] = {k: v for k, v in resolved["seq"].items() if k not in ("cache_dir",)}
     return records.config_hash(resolved)
@@ -177,8 +201,13 @@ def run(cfg: DictConfig, out_dir: Path, progress: bool = True) -> dict[str, Any]
     progress: show frames done, rate and time left on a terminal (dy3dgs.progress; never in logs or CI); sweeps
     pass False.
 
-    Raises Dy3dgsError for the user's mistakes (bad data, bad config) before any output is written.
+    Raises Dy3dgsError for the user's mistakes (bad data, bad config) before any output is written. A peer method
+    (`method=dso`) is run by dy3dgs.peers, which writes the same record.
     """
+    if method_of(cfg) != "dy3dgs":
+        from dy3dgs.peers import run_peer
+
+        return run_peer(cfg, out_dir)
     from dy3dgs.eval.memory import PeakMemory
     from dy3dgs.progress import Progress
     from dy3dgs.report import records
@@ -360,6 +389,7 @@ def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tr
         "mem_peak_mb": memory.peak_rss_mb,
         "cuda_mem_peak_mb": memory.cuda_peak_mb,
         "wall_s": wall_s,
+        "timing_group": cfg.get("timing_group"),
         **_trajectory_metrics(ground_truth.trajectory, est, state.keyframe_timestamps, monocular),
         **_ground_truth_free_metrics(ground_truth.trajectory, est, tracker),
         **mask_scores.summary(),

@@ -7,6 +7,7 @@ only evaluation reads. Selection options (`stride`, `first`, `last`, `resize`) a
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from pathlib import Path
 from typing import Iterator
 
 import cv2
@@ -109,3 +110,9 @@ class Sequence(ABC):
         from dy3dgs.data.marker import data_kind_of
 
         return data_kind_of(getattr(self, "root", None))
+
+    def image_file(self, index: int) -> Path | None:
+        """The stored colour file of the `index`-th selected frame when the frame is that file as decoded (no
+        undistortion, no resize), else None. Lets a peer program read the files in place (dy3dgs.peers); readers
+        that change the pixels, or read no file per frame, keep this default."""
+        return None

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import logging
 import re
+from pathlib import Path
+
 import numpy as np
 
 from dy3dgs.data import image_io
@@ -152,6 +154,11 @@ class ShibuyaSequence(ReaderSequence):
 
     def _raw_timestamp(self, raw_index: int) -> float:
         return float(self._timestamps[self._rows[raw_index]])
+
+    def image_file(self, index: int) -> Path | None:
+        if self.resize:
+            return None
+        return self.root / "image_0" / self.all_images[self._rows[self.raw_index(index)]]
 
     def _raw_frame(self, raw_index: int) -> tuple[float, np.ndarray, np.ndarray | None]:
         row = self._rows[raw_index]

@@ -162,6 +162,11 @@ class TumSequence(ReaderSequence):
     def _raw_timestamp(self, raw_index: int) -> float:
         return float(self._timestamps[raw_index])
 
+    def image_file(self, index: int) -> Path | None:
+        if self.resize or self._undistort_maps() is not None:
+            return None
+        return self.root / self._rgb_paths[self.raw_index(index)]
+
     @property
     def has_depth(self) -> bool:
         return self._depth_paths is not None
