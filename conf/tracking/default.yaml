@@ -29,3 +29,10 @@ render_fill_below: 0.0      # Gaussian-map render fills the map depth when point
 render_fill_tolerance: 0.05 # ... scaled to the points, and only when it agrees with them (MAD of log depth ratio)
 point_fill_levels: 4        # holes of the map depth up to ~2^levels px from a map point are interpolated (0 = off)
 seed: 0                     # RNG seed (point subsets), added to the run's seed (seed + repeat)
+track_refinement:           # re-measure the flow-chained tracks against the latest keyframe (pyramidal LK)
+  enabled: true
+  window_px: 15             # LK window side (px at the refinement resolution)
+  levels: 2                 # pyramid levels above the base
+  max_correction_px: 3.0    # a track further than this from its chained position has slipped: dropped
+  backward_px: 0.5          # forward-backward disagreement above this (processing px): slipped
+  full_resolution: true     # measure on the frame's own resolution (finer than the processing one)

@@ -89,9 +89,10 @@ class TrackSet:
         return mask[np.clip(np.rint(self.positions[:, 1]).astype(int), 0, h - 1),
                     np.clip(np.rint(self.positions[:, 0]).astype(int), 0, w - 1)]
 
-    def advance(self, flow: np.ndarray, dynamic: np.ndarray | None) -> None:
-        """Move every track by the HxWx2 flow at its position; drop those leaving the image or landing on (or
-        starting from) a dynamic pixel."""
+    def advance(self, flow: np.ndarray, dynamic: np.ndarray | None, new_positions: np.ndarray | None = None) -> None:
+        """Move every track by the HxWx2 flow at its position (or to the (n, 2) `new_positions` measured by a
+        refinement, NaN = slipped); drop those leaving the image, slipped, or landing on (or starting from) a
+        dynamic pixel."""
         if not len(self):
             return
         h, w = flow.shape[:2]
@@ -102,7 +103,7 @@ class TrackSet:
         if dynamic is not None:
             start_dynamic = dynamic[np.clip(np.rint(my.ravel()).astype(int), 0, h - 1),
                                     np.clip(np.rint(mx.ravel()).astype(int), 0, w - 1)]
-        new = self.positions + step
+        new = self.positions + step if new_positions is None else new_positions
         keep = (new[:, 0] >= 0) & (new[:, 0] <= w - 1) & (new[:, 1] >= 0) & (new[:, 1] <= h - 1) & ~start_dynamic
         keep &= np.isfinite(new).all(axis=1)
         self.ids, self.positions = self.ids[keep], new[keep]

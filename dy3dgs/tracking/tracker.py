@@ -37,6 +37,7 @@ from dy3dgs.masks.residuals import fast_ego_flow
 from dy3dgs.tracking.bundle_adjustment import local_bundle_adjustment
 from dy3dgs.tracking.keyframes import KeyframePolicy
 from dy3dgs.tracking.point_tracks import TrackSet, render_point_depth
+from dy3dgs.tracking.track_refinement import TrackRefinementConfig, refine_from_reference
 from dy3dgs.tracking.pose_base import (PoseEstimator, PoseInputs, flow_correspondences, reprojection,
                                       solve_pnp_robust)
 from dy3dgs.tracking.two_view import triangulate, two_view_initialise, parallax_deg
@@ -157,7 +158,7 @@ class Tracker:
                  use_map_tracks: bool = True, triangulation_min_deg: float = 1.0, ba_anchor_px_per_m: float = 50.0,
                  triangulate_every_frame: bool = False, render_fill_below: float = 0.0,
                  render_fill_tolerance: float = 0.05, point_fill_levels: int = 4, ba_fixed_monocular: int = 1,
-                 init_motion_px: float = 0.0, seed: int = 0) -> None:
+                 init_motion_px: float = 0.0, track_refinement: dict | None = None, seed: int = 0) -> None:
         if ba_window < 2:
             raise ConfigError(f"tracking.ba_window={ba_window} must be >= 2 keyframes (4 by default)")
         if process_width < 16 or (process_height is not None and process_height < 16):
@@ -182,6 +183,9 @@ class Tracker:
         self.ba_anchor_px_per_m, self.render_fill_below = ba_anchor_px_per_m, render_fill_below
         self.render_fill_tolerance, self.point_fill_levels = render_fill_tolerance, point_fill_levels
         self.ba_fixed_monocular, self.init_motion_px = ba_fixed_monocular, init_motion_px
+        self.refinement = TrackRefinementConfig(**(track_refinement or {}))
+        self._kf_gray: dict[int, np.ndarray] = {}  # keyframe -> grey image the tracks are re-measured against
+        self._gray_now: np.ndarray | None = None
         self._rng = np.random.default_rng(seed)
         self._render_depth: RenderDepthFn | None = None
         self.tracks = TrackSet()
@@ -222,6 +226,8 @@ class Tracker:
         timings = dict.fromkeys(("flow", "mask", "pose", "network_update", "ba"), 0.0)
         rgb, sensor_depth = self._downsize(frame)
         small = Frame(frame.index, frame.timestamp, rgb, sensor_depth)
+        if self.refinement.enabled:
+            self._gray_now = self._gray(frame.rgb if self.refinement.full_resolution else rgb)
         if self._prev is None:
             return self._first_frame(frame, small, t_start, timings)
         prev = self._prev
@@ -288,7 +294,7 @@ class Tracker:
         result = self.mask(MaskInputs(prev.rgb, small.rgb, flow, previous_mask=prev.dynamic,
                                       previous_probability=prev.probability))
         timings["mask"] = (time.perf_counter() - t0) * 1e3
-        self.tracks.advance(flow, result.unsafe_for_pose)
+        self.tracks.advance(flow, result.unsafe_for_pose, self._refined_positions(self.tracks.predict(flow)))
         self._init_history.append((frame.index, self.tracks.ids.copy(), self.tracks.positions.copy()))
         T_wc = prev.T_wc.copy()
         anchor = self.keyframe_indices[-1]
@@ -313,7 +319,7 @@ class Tracker:
                         timings: dict) -> TrackResult:
         prev = self._prev
         prior = self._velocity.copy()
-        predicted = self.tracks.predict(flow)
+        predicted = self._refined_positions(self.tracks.predict(flow))
         mapped = self.tracks.has_point(self.tracks.ids)
         T_cw_prev = invert(prev.T_wc)
         cam0 = self.tracks.xyz[self.tracks.ids] @ T_cw_prev[:3, :3].T + T_cw_prev[:3, 3]
@@ -364,7 +370,7 @@ class Tracker:
             self._steps = (self._steps + [float(np.linalg.norm(T_c1_c0[:3, 3]))])[-20:]
         T_wc = prev.T_wc @ invert(T_c1_c0)
         dynamic, unsafe = mask_result.mask, mask_result.unsafe_for_pose
-        self.tracks.advance(flow, unsafe)
+        self.tracks.advance(flow, unsafe, predicted)
         if not lost:
             self._drop_track_outliers(T_wc)
             if self._map_only and self.triangulate_every_frame:
@@ -400,6 +406,25 @@ class Tracker:
         return self._result(frame, T_wc, mask_full, depth, is_kf, lost, t_start, timings, self._prev.unsafe)
 
     # ----- pieces ------------------------------------------------------------------------------------------
+    def _refined_positions(self, chained: np.ndarray) -> np.ndarray:
+        """(n, 2) chained track positions re-measured against the latest keyframe (`track_refinement`); NaN
+        where a track slipped."""
+        if not self.refinement.enabled or self._gray_now is None or not len(chained):
+            return chained
+        refs = [k for k in self.tracks.observations if k in self._kf_gray]
+        if not refs:
+            return chained
+        ref = max(refs)
+        ids_ref, uv_ref = self.tracks.observations[ref]
+        reference_uv = np.full_like(chained, np.nan)
+        common, i_now, i_ref = np.intersect1d(self.tracks.ids, ids_ref, return_indices=True)
+        reference_uv[i_now] = uv_ref[i_ref]
+        scale = self._gray_now.shape[1] / self.proc.width
+        refined, slipped = refine_from_reference(self._kf_gray[ref], self._gray_now, reference_uv, chained, scale,
+                                                 self.refinement)
+        refined[slipped] = np.nan
+        return refined
+
     @property
     def _map_only(self) -> bool:
         """True when depth comes from the tracker's own map (monocular): no independent depth of frame t."""
@@ -589,6 +614,10 @@ class Tracker:
         for kf in list(self.tracks.observations):
             if kf not in keep:
                 self.tracks.forget_keyframe(kf)
+        if self._gray_now is not None:
+            self._kf_gray[index] = self._gray_now
+        for kf in [k for k in self._kf_gray if k not in keep]:
+            del self._kf_gray[kf]
 
     def _keyframe_update(self, index: int, T_wc: np.ndarray, small: Frame, depth: np.ndarray | None,
                          dynamic: np.ndarray) -> np.ndarray:

@@ -1,0 +1,73 @@
+"""Keyframe-anchored refinement of the flow-chained point tracks (pyramidal Lucas-Kanade).
+
+Chaining a dense flow frame after frame adds each frame's sub-pixel error to a track's position: after ten frames
+a track has wandered by a random walk of those errors, and since a smoothed dense flow tends to under-estimate
+motion, part of that wander is a bias that bundle adjustment turns into scale drift. Here each track is
+re-measured directly against its position in the last keyframe, with the chained position as the starting
+guess: the error then no longer grows with the number of frames since the keyframe. A track whose re-measured
+position disagrees with the chained one by more than `max_correction_px`, or that fails the backward check, has
+slipped (an occlusion edge, a mover, a repeated texture) and is reported so that the tracker drops it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass
+class TrackRefinementConfig:
+    """enabled: refine at all; window_px: LK window side at the refinement resolution (odd); levels: pyramid
+    levels above the base; max_correction_px: largest accepted move away from the chained position (processing
+    pixels); backward_px: largest forward-backward disagreement (processing pixels); full_resolution: measure on
+    the frame's own resolution instead of the processing one (more precise, costs more)."""
+
+    enabled: bool = True
+    window_px: int = 15
+    levels: int = 2
+    max_correction_px: float = 3.0
+    backward_px: float = 0.5
+    full_resolution: bool = True
+
+
+_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.01)
+
+
+def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, reference_uv: np.ndarray,
+                          chained_uv: np.ndarray, scale: float, config: TrackRefinementConfig
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Re-measure tracks against the keyframe they were last observed in.
+
+    reference_gray, current_gray: HxW uint8 images at the refinement resolution; reference_uv, chained_uv: (n, 2)
+    positions in processing pixels (in the reference keyframe, and where the chained flow put them now);
+    scale: refinement pixels per processing pixel. -> ((n, 2) refined positions in processing pixels, (n,) bool
+    slipped). Tracks that could not be measured (out of the image, textureless) keep their chained position."""
+    n = len(chained_uv)
+    refined = chained_uv.copy()
+    slipped = np.zeros(n, bool)
+    if n == 0:
+        return refined, slipped
+    finite = np.isfinite(reference_uv).all(axis=1) & np.isfinite(chained_uv).all(axis=1)
+    if not finite.any():
+        return refined, slipped
+    win = (config.window_px, config.window_px)
+    p0 = (reference_uv[finite] * scale).astype(np.float32).reshape(-1, 1, 2)
+    p1 = (chained_uv[finite] * scale).astype(np.float32).reshape(-1, 1, 2)
+    p1, status, _ = cv2.calcOpticalFlowPyrLK(reference_gray, current_gray, p0, p1.copy(), winSize=win,
+                                             maxLevel=config.levels, criteria=_CRITERIA,
+                                             flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    back, status_back, _ = cv2.calcOpticalFlowPyrLK(current_gray, reference_gray, p1, p0.copy(), winSize=win,
+                                                    maxLevel=config.levels, criteria=_CRITERIA,
+                                                    flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    measured = status.ravel().astype(bool) & status_back.ravel().astype(bool)
+    new_uv = p1.reshape(-1, 2).astype(np.float64) / scale
+    backward = np.linalg.norm(back.reshape(-1, 2) - p0.reshape(-1, 2), axis=1) / scale
+    correction = np.linalg.norm(new_uv - chained_uv[finite], axis=1)
+    good = measured & (backward <= config.backward_px) & (correction <= config.max_correction_px)
+    bad = measured & ~good
+    idx = np.flatnonzero(finite)
+    refined[idx[good]] = new_uv[good]
+    slipped[idx[bad]] = True
+    return refined, slipped
