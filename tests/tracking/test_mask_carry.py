@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dy3dgs.tracking.tracker import warp_map_forward, warp_mask_forward
+from dy3dgs.tracking.mask_carry import warp_map_forward, warp_mask_forward
 
 
 def test_a_probability_map_moves_with_the_flow_and_the_largest_value_wins():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import dy3dgs.tracking.tracker as tracker_module
+import dy3dgs.tracking.local_map as local_map_module
 from dy3dgs.geometry import invert
 from dy3dgs.registry import build
 from dy3dgs.tracking.tracker import Tracker
@@ -21,13 +21,13 @@ def make_monocular(scene, **cfg):
 def ba_calls(monkeypatch) -> list:
     """(sorted window keyframe ids, set of fixed ids) of every local bundle adjustment the tracker runs."""
     calls = []
-    real = tracker_module.local_bundle_adjustment
+    real = local_map_module.local_bundle_adjustment
 
     def spy(poses, observations, xyz, K, fixed, *args, **kwargs):
         calls.append((sorted(poses), set(fixed)))
         return real(poses, observations, xyz, K, fixed, *args, **kwargs)
 
-    monkeypatch.setattr(tracker_module, "local_bundle_adjustment", spy)
+    monkeypatch.setattr(local_map_module, "local_bundle_adjustment", spy)
     return calls
 
 
@@ -65,7 +65,7 @@ def test_points_that_move_between_the_two_views_are_dropped(box_room):
     cam = world @ T_cw[:3, :3].T + T_cw[:3, 3]
     uv = cam[:, :2] / cam[:, 2:] * [K[0, 0], K[1, 1]] + K[:2, 2]
     uv[1] += [6.0, 0.0]  # the mover is 6 px off where a static point would be
-    tracker._reject_moving_points(ids, [(ids.copy(), uv, T_mid)])
+    tracker.initialiser.reject_moving_points(ids, [(ids.copy(), uv, T_mid)])
     assert static in tracker.tracks.ids and np.isfinite(tracker.tracks.xyz[static]).all()
     assert mover not in tracker.tracks.ids and np.isnan(tracker.tracks.xyz[mover]).all()
 
@@ -74,5 +74,5 @@ def test_init_motion_check_off_keeps_every_point(box_room):
     tracker = make_monocular(box_room, init_motion_px=0.0)
     ids = tracker.tracks.spawn(tracker.proc.height, tracker.proc.width, 40)[:1]
     tracker.tracks.xyz[ids] = [[0.0, 0.0, 2.0]]
-    tracker._reject_moving_points(ids, [(ids.copy(), np.array([[0.0, 0.0]]), np.eye(4))])
+    tracker.initialiser.reject_moving_points(ids, [(ids.copy(), np.array([[0.0, 0.0]]), np.eye(4))])
     assert ids[0] in tracker.tracks.ids

@@ -1,0 +1,121 @@
+"""The tracker's settings, one typed section per job (conf/tracking/default.yaml keeps them flat on the command
+line: `tracking.ba_window=6`; `TrackerConfig.from_options` sorts each key into its section)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from dy3dgs.errors import ConfigError
+from dy3dgs.tracking.track_refinement import TrackRefinementConfig
+
+
+@dataclass
+class FrontEndConfig:
+    """The per-frame pose solve (`tracker.py`).
+
+    process_width, process_height: front-end resolution (height None keeps the aspect ratio); cell_px: one point
+    track per cell of this size; ego_guess: 'ransac' | 'constant_velocity', the motion the masks judge against;
+    ego_ransac_px: its inlier threshold (px); pose_mask_dilate_px: the dynamic mask is grown by this many px before
+    the pose solve (flow bleeds across moving boundaries); use_map_tracks: solve against the static map points with
+    their tracks (frame-to-map; off = frame-to-frame dense flow); max_rotation_deg, max_step_factor: a larger
+    rotation, or a translation this many times the recent median, is a tracking failure; splat_px: half-size of a
+    map point's square in the map depth; render_fill_below, render_fill_tolerance: the Gaussian map's render fills
+    the map depth where the points cover less of the view than this, scaled to the points and only when it agrees
+    with them (MAD of the log depth ratio); point_fill_levels: holes up to ~2**levels px from a map point are
+    interpolated (0 = off)."""
+
+    process_width: int = 320
+    process_height: int | None = 240
+    cell_px: int = 8
+    ego_guess: str = "ransac"
+    ego_ransac_px: float = 1.0
+    pose_mask_dilate_px: int = 4
+    use_map_tracks: bool = True
+    max_rotation_deg: float = 20.0
+    max_step_factor: float = 6.0
+    splat_px: int = 2
+    render_fill_below: float = 0.0
+    render_fill_tolerance: float = 0.05
+    point_fill_levels: int = 4
+
+
+@dataclass
+class LocalMapConfig:
+    """Keyframes, the point map and its bundle adjustment (`local_map.py`).
+
+    keyframe_every: frames between keyframes (>= 1); min_map_points: fewer tracked map points trigger an early
+    keyframe (and, monocular, below a quarter of it, a re-initialisation); ba_window: keyframes in the local bundle
+    adjustment (>= 2); bundle_adjustment: run it at all; ba_iterations, ba_max_points, ba_huber_px: its budget and
+    robust-loss corner (px); ba_anchor_px_per_m: RGB-D prior pulling points to their sensor depth (px per metre);
+    ba_fixed_monocular: keyframes held fixed at the old end of a monocular window (2 fixes the scale gauge);
+    triangulation_min_deg: smallest triangulation angle of a new monocular point; triangulate_every_frame: also
+    triangulate unmapped tracks at every frame, not only at keyframes."""
+
+    keyframe_every: int = 10
+    min_map_points: int = 80
+    ba_window: int = 4
+    bundle_adjustment: bool = True
+    ba_iterations: int = 10
+    ba_max_points: int = 600
+    ba_huber_px: float = 1.5
+    ba_anchor_px_per_m: float = 50.0
+    ba_fixed_monocular: int = 1
+    triangulation_min_deg: float = 1.0
+    triangulate_every_frame: bool = False
+
+
+@dataclass
+class InitialisationConfig:
+    """Monocular two-view initialisation and relocalisation (`initialisation.py`).
+
+    init_min_flow_px, init_min_parallax_deg: the two-view initialisation waits for this median track motion (px)
+    and triangulation angle (deg); init_motion_px: drop new points off their track by more than this in a frame in
+    between (movers along their epipolar line; 0 = off); reinit_after: consecutive lost frames before the map is
+    rebuilt."""
+
+    init_min_flow_px: float = 6.0
+    init_min_parallax_deg: float = 1.0
+    init_motion_px: float = 0.0
+    reinit_after: int = 3
+
+
+@dataclass
+class TrackerConfig:
+    """Every tracker setting; seed: the RNG seed of point subsets and RANSAC thinning."""
+
+    front_end: FrontEndConfig = field(default_factory=FrontEndConfig)
+    local_map: LocalMapConfig = field(default_factory=LocalMapConfig)
+    initialisation: InitialisationConfig = field(default_factory=InitialisationConfig)
+    track_refinement: TrackRefinementConfig = field(default_factory=TrackRefinementConfig)
+    seed: int = 0
+
+    @classmethod
+    def from_options(cls, **options: Any) -> "TrackerConfig":
+        """Flat options (the keys of conf/tracking/default.yaml) -> TrackerConfig; an unknown key is a ConfigError
+        naming it and the file that lists the known ones."""
+        config = cls()
+        sections = (config.front_end, config.local_map, config.initialisation)
+        owner = {f.name: section for section in sections for f in fields(section)}
+        for key, value in options.items():
+            if key == "seed":
+                config.seed = int(value)
+            elif key == "track_refinement":
+                config.track_refinement = TrackRefinementConfig(**(value or {}))
+            elif key in owner:
+                setattr(owner[key], key, value)
+            else:
+                raise ConfigError(f"tracking.{key} is not a tracker setting; see conf/tracking/default.yaml for "
+                                  "the known ones")
+        config.validate()
+        return config
+
+    def validate(self) -> None:
+        fe, lm = self.front_end, self.local_map
+        if lm.ba_window < 2:
+            raise ConfigError(f"tracking.ba_window={lm.ba_window} must be >= 2 keyframes (4 by default)")
+        if fe.process_width < 16 or (fe.process_height is not None and fe.process_height < 16):
+            raise ConfigError(f"tracking.process_width/height={fe.process_width}x{fe.process_height} must be "
+                              ">= 16 px")
+        if fe.ego_guess not in ("ransac", "constant_velocity"):
+            raise ConfigError(f"tracking.ego_guess={fe.ego_guess!r} must be 'ransac' or 'constant_velocity'")

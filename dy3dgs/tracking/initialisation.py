@@ -1,0 +1,131 @@
+"""Monocular (re)initialisation: a two-view start of the map, and the re-posing of the frames in between.
+
+Without any depth the map starts from two views: tracks from a reference keyframe are followed until they have
+moved `init_min_flow_px` and their median triangulation angle exceeds `init_min_parallax_deg`; the essential
+matrix then gives the relative pose, triangulation the points, and the scale is set so that the points' median
+depth is `init_scale` (1 at the very start, the old map's median depth after a relocalisation, so a restarted
+map keeps roughly the old scale). The frames between the two views are re-posed by PnP on the new points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dy3dgs.geometry import invert
+from dy3dgs.tracking.config import InitialisationConfig
+from dy3dgs.tracking.local_map import LocalMap
+from dy3dgs.tracking.pose_base import reprojection, solve_pnp_robust
+from dy3dgs.tracking.two_view import two_view_initialise
+
+
+class MonocularInitialiser:
+    """Two-view initialisation state: the reference keyframe (None = a map exists) and the track positions of
+    every frame since it."""
+
+    def __init__(self, config: InitialisationConfig, local_map: LocalMap, cell_px: int) -> None:
+        self.config = config
+        self.map = local_map
+        self.cell_px = cell_px  # grid cell of the tracks spawned at the new keyframe
+        self.reference: int | None = None
+        self.history: list[tuple[int, np.ndarray, np.ndarray]] = []  # (frame index, track ids, (n, 2) positions)
+        self.init_scale = 1.0
+
+    @property
+    def active(self) -> bool:
+        return self.reference is not None
+
+    def start(self, reference: int) -> None:
+        """Begin a two-view initialisation from keyframe `reference`."""
+        self.reference = reference
+        self.history = []
+
+    def record(self, frame_index: int) -> None:
+        """Remember where the active tracks are in frame `frame_index`."""
+        tracks = self.map.tracks
+        self.history.append((frame_index, tracks.ids.copy(), tracks.positions.copy()))
+
+    def try_two_view(self, index: int, timestamp: float, gray: np.ndarray,
+                     refine_gray: np.ndarray | None) -> np.ndarray | None:
+        """Two-view initialisation of frame `index` against the reference keyframe (the frame's own record is the
+        last stored frame). On success frame `index` becomes a keyframe, the intermediate frames are re-posed, new
+        tracks are spawned on the processing-resolution `gray`, and the camera's last step T_c1_c0 (4x4, the
+        constant-velocity prior to carry on with) is returned; None when the views do not allow it yet."""
+        tracks, K = self.map.tracks, self.map.K
+        ref = self.reference
+        if ref not in tracks.observations:
+            return None
+        ids_ref, uv_ref = tracks.observations[ref]
+        common, i_now, i_ref = np.intersect1d(tracks.ids, ids_ref, return_indices=True)
+        if len(common) < 60:
+            return None
+        uv0, uv1 = uv_ref[i_ref], tracks.positions[i_now]
+        if np.median(np.linalg.norm(uv1 - uv0, axis=1)) < self.config.init_min_flow_px:
+            return None
+        init = two_view_initialise(uv0, uv1, K, 1.0, 60, self.config.init_min_parallax_deg)
+        if init is None:
+            return None
+        scale = self.init_scale / float(np.median(init.points0[:, 2]))
+        T_c1_c0 = init.T_c1_c0.copy()
+        T_c1_c0[:3, 3] *= scale
+        T_ref = self.map.kf_poses[ref]
+        tracks.xyz[common[init.good]] = (init.points0 * scale) @ T_ref[:3, :3].T + T_ref[:3, 3]
+        T_new = T_ref @ invert(T_c1_c0)
+        reposed = self.repose_history(T_ref)
+        self.reject_moving_points(common[init.good], reposed)
+        self.map.frames.pop()
+        self.map.add_keyframe(index, T_new, refine_gray)
+        self.map.frames.append((timestamp, index, np.eye(4)))
+        tracks.observe(index)
+        self.reference = None
+        velocity = np.eye(4)
+        if len(self.history) >= 2:
+            velocity = invert(T_new) @ self.map.frame_pose(-2)
+        if len(tracks.spawn(self.map.proc.height, self.map.proc.width, self.cell_px, gray)):
+            tracks.observe(index)
+        self.history = []
+        return velocity
+
+    def reject_moving_points(self, ids: np.ndarray,
+                             reposed: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
+        """Two views cannot tell a static point from one moving along its epipolar line (a person walking with the
+        camera): the frames in between can. Tracks of `ids` whose new point reprojects more than `init_motion_px`
+        from the track in any re-posed intermediate frame (ids, (n, 2) pixels, T_wc) are movers: the track and its
+        point are dropped before the map is built on them."""
+        if self.config.init_motion_px <= 0 or not len(ids):
+            return
+        tracks = self.map.tracks
+        worst = np.zeros(len(ids))
+        for frame_ids, pos, T_wc in reposed:
+            common, i_pt, i_obs = np.intersect1d(ids, frame_ids, return_indices=True)
+            if not len(common):
+                continue
+            uv, cam = reprojection(invert(T_wc), tracks.xyz[common], self.map.K)
+            err = np.where(cam[:, 2] > 0, np.linalg.norm(uv - pos[i_obs], axis=1), np.inf)
+            worst[i_pt] = np.maximum(worst[i_pt], err)
+        moving = ids[worst > self.config.init_motion_px]
+        if len(moving):
+            tracks.xyz[moving] = np.nan
+            tracks.drop(~np.isin(tracks.ids, moving))
+
+    def repose_history(self, T_ref: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Re-pose the frames between the reference and the initialising frame by PnP on the new points.
+        -> (track ids, (n, 2) positions, T_wc) of the frames PnP could pose."""
+        tracks, frames = self.map.tracks, self.map.frames
+        anchor = self.reference
+        reposed = []
+        for k, (_, ids, pos) in enumerate(self.history[:-1]):
+            has = tracks.has_point(ids)
+            pose = None
+            if has.sum() >= 30:
+                T_ref_cw = invert(T_ref)
+                pts = tracks.xyz[ids[has]] @ T_ref_cw[:3, :3].T + T_ref_cw[:3, 3]
+                res = solve_pnp_robust(pts, pos[has], self.map.K, None, 1.5, 100, 30, 0.3, 1.0)
+                if res.ok:
+                    pose = T_ref @ invert(res.T_c1_c0)
+                    reposed.append((ids, pos, pose))
+            slot = len(frames) - len(self.history) + k
+            ts = frames[slot][0]
+            if pose is None:
+                pose = T_ref
+            frames[slot] = (ts, anchor, invert(T_ref) @ pose)
+        return reposed

@@ -1,0 +1,215 @@
+"""The tracker's map: keyframes and their poses, the point tracks with their 3D points, and the local bundle
+adjustment over a window of keyframes.
+
+Every tracked frame is stored relative to its anchor keyframe (`T_kf^-1 T_wc`), so when bundle adjustment refines
+a keyframe the frames after it follow. Tracks are re-measured against the latest keyframe they were observed in
+(`track_refinement.py`); monocular points are triangulated between keyframes, RGB-D points lifted with the
+sensor depth at birth. Ground truth is never read here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dy3dgs.geometry import invert
+from dy3dgs.tracking.bundle_adjustment import local_bundle_adjustment
+from dy3dgs.tracking.config import LocalMapConfig
+from dy3dgs.tracking.point_tracks import TrackSet, render_point_depth
+from dy3dgs.tracking.track_refinement import TrackRefinementConfig, refine_from_reference
+from dy3dgs.tracking.two_view import parallax_deg, triangulate
+from dy3dgs.types import Intrinsics, Trajectory
+
+
+class LocalMap:
+    """Keyframes, tracks and points at the processing resolution (camera matrix `K`, 3x3).
+
+    monocular: points come from triangulation (no independent depth); rng: shared with the front end, so a run
+    draws its random subsets from one seeded stream."""
+
+    def __init__(self, config: LocalMapConfig, refinement: TrackRefinementConfig, processing: Intrinsics,
+                 monocular: bool, rng: np.random.Generator) -> None:
+        self.config, self.refinement = config, refinement
+        self.proc, self.K = processing, processing.K
+        self.monocular = monocular
+        self.rng = rng
+        self.tracks = TrackSet()
+        self.keyframe_indices: list[int] = []
+        self.kf_poses: dict[int, np.ndarray] = {}
+        self.frames: list[tuple[float, int, np.ndarray]] = []  # (timestamp, anchor keyframe, T_kf^-1 T_wc)
+        self.kf_gray: dict[int, np.ndarray] = {}  # keyframe -> grey image the tracks are re-measured against
+
+    # ----- keyframes and frames ----------------------------------------------------------------------------
+    @property
+    def latest_keyframe(self) -> int:
+        return self.keyframe_indices[-1]
+
+    def add_keyframe(self, index: int, T_wc: np.ndarray, gray: np.ndarray | None) -> None:
+        """Register keyframe `index` at T_wc (4x4) with its grey image (refinement resolution, or None); forget the
+        observations and images of keyframes that left the window."""
+        self.keyframe_indices.append(index)
+        self.kf_poses[index] = T_wc.copy()
+        keep = set(self.keyframe_indices[-(self.config.ba_window + 1):])
+        for kf in list(self.tracks.observations):
+            if kf not in keep:
+                self.tracks.forget_keyframe(kf)
+        if gray is not None:
+            self.kf_gray[index] = gray
+        for kf in [k for k in self.kf_gray if k not in keep]:
+            del self.kf_gray[kf]
+
+    def record_frame(self, timestamp: float, T_wc: np.ndarray, anchor: int | None = None) -> None:
+        """Store a tracked frame relative to `anchor` (default: the latest keyframe)."""
+        anchor = self.latest_keyframe if anchor is None else anchor
+        self.frames.append((timestamp, anchor, invert(self.kf_poses[anchor]) @ T_wc))
+
+    def frame_pose(self, slot: int) -> np.ndarray:
+        """T_wc of stored frame `slot` (negative counts from the end), with its keyframe's refinement."""
+        _, anchor, rel = self.frames[slot]
+        return self.kf_poses[anchor] @ rel
+
+    def trajectory(self) -> Trajectory:
+        """Every frame tracked so far, with the keyframe refinements of bundle adjustment applied."""
+        if not self.frames:
+            return Trajectory(np.zeros(0), np.zeros((0, 4, 4)))
+        stamps = np.array([f[0] for f in self.frames])
+        poses = np.stack([self.kf_poses[a] @ rel for _, a, rel in self.frames])
+        return Trajectory(stamps, poses)
+
+    def keyframe_poses(self) -> dict[int, np.ndarray]:
+        """Keyframe index -> refined 4x4 T_wc."""
+        return {k: self.kf_poses[k].copy() for k in self.keyframe_indices}
+
+    def restart(self) -> None:
+        """Forget every track and point (relocalisation); keyframe poses and stored frames stay."""
+        self.tracks.clear()
+
+    # ----- tracks ------------------------------------------------------------------------------------------
+    def refined_positions(self, chained: np.ndarray, gray_now: np.ndarray | None) -> np.ndarray:
+        """(n, 2) chained positions of the active tracks re-measured against the latest keyframe that has an image
+        (`track_refinement`); NaN where a track slipped."""
+        if not self.refinement.enabled or gray_now is None or not len(chained):
+            return chained
+        refs = [k for k in self.tracks.observations if k in self.kf_gray]
+        if not refs:
+            return chained
+        ref = max(refs)
+        ids_ref, uv_ref = self.tracks.observations[ref]
+        reference_uv = np.full_like(chained, np.nan)
+        _, i_now, i_ref = np.intersect1d(self.tracks.ids, ids_ref, return_indices=True)
+        reference_uv[i_now] = uv_ref[i_ref]
+        scale = gray_now.shape[1] / self.proc.width
+        refined, slipped = refine_from_reference(self.kf_gray[ref], gray_now, reference_uv, chained, scale,
+                                                 self.refinement)
+        refined[slipped] = np.nan
+        return refined
+
+    def mapped_count(self) -> int:
+        return int(self.tracks.has_point(self.tracks.ids).sum())
+
+    def lift_tracks(self, depth: np.ndarray | None, T_wc: np.ndarray, ids: np.ndarray) -> None:
+        """Give tracks `ids` a world point from an independent HxW depth (RGB-D / network, metres), where known."""
+        if depth is None or self.monocular or not len(ids):
+            return
+        sel = np.isin(self.tracks.ids, ids)
+        pos = self.tracks.positions[sel]
+        d = depth[np.rint(pos[:, 1]).astype(int), np.rint(pos[:, 0]).astype(int)]
+        ok = d > 0
+        x = (pos[ok, 0] - self.K[0, 2]) / self.K[0, 0] * d[ok]
+        y = (pos[ok, 1] - self.K[1, 2]) / self.K[1, 1] * d[ok]
+        pc = np.stack([x, y, d[ok]], axis=1)
+        lifted = self.tracks.ids[sel][ok]
+        self.tracks.xyz[lifted] = pc @ T_wc[:3, :3].T + T_wc[:3, 3]
+        self.tracks.anchor[lifted] = self.tracks.xyz[lifted]
+
+    def drop_track_outliers(self, T_wc: np.ndarray, max_px: float = 4.0) -> None:
+        """Mapped tracks whose point reprojects further than `max_px` from where they are now slipped: drop them."""
+        ids = self.tracks.ids
+        has = self.tracks.has_point(ids)
+        if not has.any():
+            return
+        T_cw = invert(T_wc)
+        pts = self.tracks.xyz[ids[has]] @ T_cw[:3, :3].T + T_cw[:3, 3]
+        z = pts[:, 2]
+        uv = pts[:, :2] / np.maximum(z[:, None], 1e-6) * [self.K[0, 0], self.K[1, 1]] + [self.K[0, 2], self.K[1, 2]]
+        bad = np.zeros(len(ids), bool)
+        bad[has] = (z <= 0) | (np.linalg.norm(uv - self.tracks.positions[has], axis=1) > max_px)
+        self.tracks.drop(~bad)
+
+    def triangulate_new(self, T_wc: np.ndarray) -> None:
+        """Triangulate unmapped tracks between their oldest kept keyframe observation and the current pose T_wc."""
+        ids_now, uv_now = self.tracks.ids, self.tracks.positions
+        unmapped = ~self.tracks.has_point(ids_now)
+        for kf in self.keyframe_indices[:-1]:
+            if kf not in self.tracks.observations or not unmapped.any():
+                continue
+            ids_kf, uv_kf = self.tracks.observations[kf]
+            common, i_now, i_kf = np.intersect1d(ids_now[unmapped], ids_kf, return_indices=True)
+            if len(common) < 8:
+                continue
+            i_now = np.nonzero(unmapped)[0][i_now]
+            T_a = invert(self.kf_poses[kf])
+            T_b = invert(T_wc)
+            Xw = triangulate(self.K @ T_a[:3], self.K @ T_b[:3], uv_kf[i_kf], uv_now[i_now])
+            Xa = Xw @ T_a[:3, :3].T + T_a[:3, 3]
+            Xb = Xw @ T_b[:3, :3].T + T_b[:3, 3]
+            err = np.zeros(len(common))
+            for Xc, uv in ((Xa, uv_kf[i_kf]), (Xb, uv_now[i_now])):
+                proj = Xc[:, :2] / np.maximum(Xc[:, 2:], 1e-9) * [self.K[0, 0], self.K[1, 1]] + self.K[:2, 2]
+                err = np.maximum(err, np.linalg.norm(proj - uv, axis=1))
+            angle = parallax_deg(Xa, T_b @ invert(T_a))
+            good = (Xa[:, 2] > 0) & (Xb[:, 2] > 0) & (err < 1.5) & (angle > self.config.triangulation_min_deg)
+            self.tracks.xyz[common[good]] = Xw[good]
+            unmapped[i_now[good]] = False
+
+    def point_depth(self, T_wc: np.ndarray, intrinsics: Intrinsics, splat_px: int) -> np.ndarray | None:
+        """HxW float32 depth (metres, 0 = unknown) of the map points seen from T_wc at `intrinsics`' size, each a
+        square of half-size `splat_px` processing pixels; None before the map has enough points."""
+        points = self.tracks.world_points()
+        if len(points) < self.config.min_map_points // 2:
+            return None
+        scale = intrinsics.width / self.proc.width
+        return render_point_depth(points, T_wc, intrinsics.K, intrinsics.height, intrinsics.width,
+                                  max(0, int(round(splat_px * scale))))
+
+    # ----- keyframe update and bundle adjustment -------------------------------------------------------------
+    def keyframe_update(self, index: int, timestamp: float, T_wc: np.ndarray, gray: np.ndarray,
+                        refine_gray: np.ndarray | None, depth: np.ndarray | None, forbidden: np.ndarray,
+                        cell_px: int) -> np.ndarray:
+        """Make frame `index` a keyframe: observe, map new points, bundle-adjust, spawn tracks away from the HxW
+        `forbidden` pixels (processing-resolution `gray` picks their spots) -> refined T_wc."""
+        self.add_keyframe(index, T_wc, refine_gray)
+        self.frames.append((timestamp, index, np.eye(4)))
+        self.tracks.observe(index)
+        if self.monocular or depth is None:
+            self.triangulate_new(T_wc)
+        if self.config.bundle_adjustment:
+            self.run_bundle_adjustment()
+        T_wc = self.kf_poses[index].copy()
+        new_ids = self.tracks.spawn(*gray.shape[:2], cell_px, gray, forbidden=forbidden)
+        self.lift_tracks(depth, T_wc, new_ids)
+        self.tracks.observe(index)
+        return T_wc
+
+    def run_bundle_adjustment(self) -> None:
+        """Local bundle adjustment over the last `ba_window` keyframes; kept only when it lowered the cost."""
+        window = self.keyframe_indices[-self.config.ba_window:]
+        if len(window) < 2:
+            return
+        poses = {k: self.kf_poses[k] for k in window}
+        obs = {k: self.tracks.observations[k] for k in window if k in self.tracks.observations}
+        # monocular: one fixed keyframe leaves the window's scale free (7-DoF gauge); `ba_fixed_monocular: 2`
+        # holds it (measured mixed: see conf/tracking/default.yaml)
+        n_fixed = max(1, self.config.ba_fixed_monocular) if self.monocular else 1
+        fixed = set(window[:min(n_fixed, len(window) - 1)])
+        result = local_bundle_adjustment(poses, obs, self.tracks.xyz, self.K, fixed, self.config.ba_huber_px,
+                                         self.config.ba_max_points, self.config.ba_iterations, rng=self.rng,
+                                         anchors=self.tracks.anchor,
+                                         anchor_px_per_m=self.config.ba_anchor_px_per_m)
+        if result is None or result.cost_after > result.cost_before:
+            return
+        for k, T in result.poses_wc.items():
+            self.kf_poses[k] = T
+        for i, X in result.points.items():
+            self.tracks.xyz[i] = X
+        if len(result.outlier_ids):
+            self.tracks.xyz[result.outlier_ids] = np.nan
