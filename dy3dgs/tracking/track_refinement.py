@@ -53,8 +53,9 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
     if not finite.any():
         return refined, slipped
     win = (config.window_px, config.window_px)
-    p0 = (reference_uv[finite] * scale).astype(np.float32).reshape(-1, 1, 2)
-    p1 = (chained_uv[finite] * scale).astype(np.float32).reshape(-1, 1, 2)
+    # pixel-centre convention, as Intrinsics.resized: processing pixel u sits at (u + 0.5) * scale - 0.5
+    p0 = ((reference_uv[finite] + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
+    p1 = ((chained_uv[finite] + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
     p1, status, _ = cv2.calcOpticalFlowPyrLK(reference_gray, current_gray, p0, p1.copy(), winSize=win,
                                              maxLevel=config.levels, criteria=_CRITERIA,
                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
@@ -62,7 +63,7 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
                                                     maxLevel=config.levels, criteria=_CRITERIA,
                                                     flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
     measured = status.ravel().astype(bool) & status_back.ravel().astype(bool)
-    new_uv = p1.reshape(-1, 2).astype(np.float64) / scale
+    new_uv = (p1.reshape(-1, 2).astype(np.float64) + 0.5) / scale - 0.5
     backward = np.linalg.norm(back.reshape(-1, 2) - p0.reshape(-1, 2), axis=1) / scale
     correction = np.linalg.norm(new_uv - chained_uv[finite], axis=1)
     good = measured & (backward <= config.backward_px) & (correction <= config.max_correction_px)

@@ -1,0 +1,76 @@
+"""Keyframe-anchored track refinement: drifted chained positions are pulled back to the true ones, slipped tracks
+are flagged, and the processing/refinement pixel conventions agree."""
+
+import cv2
+import numpy as np
+
+from dy3dgs.tracking.track_refinement import TrackRefinementConfig, refine_from_reference
+
+
+def _textured(seed: int = 0, size=(240, 320)) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    noise = rng.uniform(0, 255, (size[0] // 4, size[1] // 4)).astype(np.float32)
+    return cv2.GaussianBlur(cv2.resize(noise, (size[1], size[0]), interpolation=cv2.INTER_CUBIC), (0, 0), 1.5)
+
+
+def _shifted(image: np.ndarray, dx: float, dy: float) -> np.ndarray:
+    """The image content moved by (dx, dy) pixels (sub-pixel, bilinear)."""
+    M = np.float32([[1, 0, dx], [0, 1, dy]])
+    return cv2.warpAffine(image, M, (image.shape[1], image.shape[0]), flags=cv2.INTER_LINEAR,
+                          borderMode=cv2.BORDER_REFLECT)
+
+
+def _grid(n: int = 6) -> np.ndarray:
+    xs, ys = np.meshgrid(np.linspace(60, 260, n), np.linspace(50, 190, n))
+    return np.stack([xs.ravel(), ys.ravel()], axis=1)
+
+
+def test_drifted_tracks_are_pulled_back_to_the_true_motion():
+    ref = _textured()
+    dx, dy = 3.3, -1.7
+    cur = _shifted(ref, dx, dy)
+    uv_ref = _grid()
+    truth = uv_ref + [dx, dy]
+    chained = truth + [0.9, -0.6]  # a chained flow that wandered by about a pixel
+    refined, slipped = refine_from_reference(np.clip(ref, 0, 255).astype(np.uint8),
+                                             np.clip(cur, 0, 255).astype(np.uint8), uv_ref, chained, 1.0,
+                                             TrackRefinementConfig())
+    assert not slipped.any()
+    assert np.abs(refined - truth).max() < 0.1
+    assert np.abs(chained - truth).max() > 0.8  # the refinement did the work
+
+
+def test_refinement_at_full_resolution_reports_processing_pixels():
+    """Tracks live at the processing resolution; the images are twice as large: the answer comes back in
+    processing pixels, under the pixel-centre convention of Intrinsics.resized."""
+    ref_full = _textured(1, (480, 640))
+    dx_full, dy_full = 4.0, 2.0
+    cur_full = _shifted(ref_full, dx_full, dy_full)
+    uv_ref = _grid()  # processing pixels (320x240)
+    truth = uv_ref + [dx_full / 2, dy_full / 2]
+    refined, slipped = refine_from_reference(np.clip(ref_full, 0, 255).astype(np.uint8),
+                                             np.clip(cur_full, 0, 255).astype(np.uint8), uv_ref, truth + 0.4,
+                                             2.0, TrackRefinementConfig())
+    assert not slipped.any()
+    assert np.abs(refined - truth).max() < 0.05
+
+
+def test_a_track_far_from_its_measured_position_has_slipped():
+    ref = np.clip(_textured(2), 0, 255).astype(np.uint8)
+    cur = np.clip(_shifted(ref.astype(np.float32), 2.0, 0.0), 0, 255).astype(np.uint8)
+    uv_ref = _grid(3)
+    chained = uv_ref + [2.0, 0.0]
+    chained[4] += [6.0, 0.0]  # this one was carried 6 px off by the chained flow (an occlusion edge)
+    config = TrackRefinementConfig(max_correction_px=3.0)
+    refined, slipped = refine_from_reference(ref, cur, uv_ref, chained, 1.0, config)
+    assert slipped[4] and slipped.sum() == 1
+
+
+def test_tracks_without_a_reference_keep_their_chained_position():
+    ref = np.clip(_textured(3), 0, 255).astype(np.uint8)
+    uv_ref = _grid(2)
+    uv_ref[0] = np.nan  # born after the keyframe: nothing to measure against
+    chained = uv_ref.copy()
+    chained[0] = [100.0, 100.0]
+    refined, slipped = refine_from_reference(ref, ref, uv_ref, chained, 1.0, TrackRefinementConfig())
+    assert np.array_equal(refined[0], [100.0, 100.0]) and not slipped[0]
