@@ -99,11 +99,23 @@ def _associate_and_align(gt: Trajectory, est: Trajectory, align: str, max_diff_s
                 f"only {aligned.num_poses} poses match the ground truth within {max_diff_s} s; "
                 f"{align} alignment needs at least {needed}"
             )
+        if _is_constant(aligned.positions_xyz):
+            # an estimate that never moved (a monocular tracker that could not initialise on a still camera) has no
+            # shape to align: it is placed at the ground truth's centroid, so its error is how far the camera moved
+            offset = np.eye(4)
+            offset[:3, 3] = ref.positions_xyz.mean(axis=0) - aligned.positions_xyz.mean(axis=0)
+            aligned.transform(offset)
+            return ref, aligned, 1.0
         try:
             _, _, scale = aligned.align(ref, correct_scale=(align == "sim3"))
         except EvoException as exc:
             raise EvaluationError(f"{align} alignment failed: {exc}") from None
     return ref, aligned, float(scale)
+
+
+def _is_constant(positions: np.ndarray, tolerance_m: float = 1e-9) -> bool:
+    """(n, 3) positions that all coincide (within `tolerance_m`)."""
+    return bool(np.abs(positions - positions.mean(axis=0)).max() <= tolerance_m)
 
 
 def ate(gt: Trajectory, est: Trajectory, align: str = "sim3", max_diff_s: float = 0.01) -> AteResult:

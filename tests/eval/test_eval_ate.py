@@ -201,3 +201,15 @@ def test_command_line_prints_the_evo_figure(capsys):
     assert code == 0
     assert "ATE rmse       0.013470 m" in out
     assert main([str(TUM_TRAJ / "freiburg1_xyz-groundtruth.txt"), "/nonexistent.txt"]) == 2
+
+
+@pytest.mark.parametrize("align", ["sim3", "se3"])
+def test_an_estimate_that_never_moved_scores_how_far_the_camera_moved(align):
+    """A monocular tracker that never initialised on a nearly still camera reports one pose for every frame: no
+    shape to align (Umeyama is degenerate), so it is placed at the ground truth's centroid and its error is the
+    camera's spread about it - a number, not a failed evaluation."""
+    gt = _random_trajectory(n=20, seed=5)
+    still = Trajectory(gt.timestamps, np.repeat(np.eye(4)[None], len(gt), axis=0))
+    result = ate(gt, still, align=align)
+    spread = np.sqrt(((gt.positions - gt.positions.mean(axis=0)) ** 2).sum(axis=1).mean())
+    assert result.rmse_m == pytest.approx(spread, rel=1e-9) and result.rmse_m > 0.1
