@@ -2,15 +2,18 @@
 vignetting, computed the same way on real and on generated frames so the generator's strengths can be set to
 match (results/synthetic/camera_faults.md).
 
-    python -m dy3dgs.data.synthetic.photometry [--frames 120] [--seed 0] [--out results/synthetic/camera_faults.md]
+    python -m dy3dgs.data.synthetic.photometry [--frames 90] [--seed 0] [--sheet PNG]
+
+prints the Markdown table of results/synthetic/camera_faults.md and writes the contact sheet of real and
+generated frames (results/synthetic/camera_faults_contact_sheet.png).
 
 - noise (8-bit levels): the high-pass residual of a 3x3 Laplacian-of-differences kernel (Immerkaer 1996; 6 sigma
   for white noise), its mean absolute value over the flattest quarter of the image (lowest smoothed gradient)
   times sqrt(pi / 2) / 6, as sigma;
 - blur (pixels): median 10-90 % rise width of the strongest edges, sampled across each edge along its gradient;
   a perfectly sharp step reads about 1 px; also the variance of the Laplacian (content-dependent, for reference);
-- exposure: |log| of the ratio of consecutive frames' median brightness, its median, 95th percentile and the
-  share of frame pairs above 5 % (steps);
+- exposure: |log| of the ratio of consecutive frames' mean brightness, its median, 95th percentile and the
+  share of frame pairs above 5 % (steps; a frame's median brightness is an integer level, too coarse here);
 - white balance: standard deviation over the run of log(R/G) and log(B/G) of the frames' mean colours;
 - vignetting: mean brightness of the outer ring (radius over 0.9 of the half-diagonal) over the centre disc
   (under 0.3), on the frames' average (content averages out, the lens falloff stays).
@@ -112,7 +115,7 @@ def measure(frames: Iterable[np.ndarray]) -> Photometry:
         noise.append(noise_sigma(image))
         widths.append(edge_width(image))
         laplacian.append(float(cv2.Laplacian(image, cv2.CV_32F).var()))
-        brightness.append(float(np.median(image)))
+        brightness.append(float(image.mean()))
         mean_rgb = rgb.reshape(-1, 3).astype(np.float64).mean(axis=0) + 1.0
         ratios.append([np.log(mean_rgb[0] / mean_rgb[1]), np.log(mean_rgb[2] / mean_rgb[1])])
         mean_image = image.astype(np.float64) if mean_image is None else mean_image + image
@@ -156,33 +159,63 @@ def _row(name: str, p: Photometry) -> str:
 HEADER = ("| frames | n | noise (levels) | edge width (px) | var(Laplacian) | exposure step median | "
           "exposure step p95 | pairs > 5 % (%) | white balance std | vignetting (ring/centre) |\n"
           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+PANEL = (320, 240)
+
+
+def _panels(frames: list[np.ndarray], label: str) -> np.ndarray:
+    """One contact-sheet row: three frames at half size, then a 2x zoom of the middle frame's centre (noise,
+    blur and compression show at pixel scale)."""
+    picks = [frames[0], frames[len(frames) // 2], frames[-1]]
+    panels = [cv2.resize(f, PANEL, interpolation=cv2.INTER_AREA) for f in picks]
+    h, w = picks[1].shape[:2]
+    crop = picks[1][h // 2 - PANEL[1] // 4:h // 2 + PANEL[1] // 4, w // 2 - PANEL[0] // 4:w // 2 + PANEL[0] // 4]
+    panels.append(cv2.resize(crop, PANEL, interpolation=cv2.INTER_NEAREST))
+    row = np.concatenate(panels, axis=1)
+    (width, height), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
+    cv2.rectangle(row, (0, 0), (width + 12, height + 12), (0, 0, 0), cv2.FILLED)
+    cv2.putText(row, label, (6, height + 6), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+    return np.pad(row, ((0, 4), (0, 0), (0, 0)), constant_values=255)
 
 
 def main(argv: list[str] | None = None) -> str:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--real", type=Path, default=Path(__file__).resolve().parents[3].parent / "shared" / "data"
                         / "real", help="the shared real-data folder")
-    parser.add_argument("--frames", type=int, default=120, help="frames per run (real clip and generated)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--frames", type=int, default=90, help="consecutive frames per run (real clip and generated)")
+    parser.add_argument("--seed", type=int, default=0, help="generator seed")
+    parser.add_argument("--sheet", type=Path, default=Path("results/synthetic/camera_faults_contact_sheet.png"),
+                        help="contact sheet of real and generated frames side by side")
     args = parser.parse_args(argv)
-    rows = []
+    rows, sheet = [], []
     m3dgr = args.real / "m3dgr_dynamic01" / "rgb"
     if m3dgr.is_dir():
         frames = read_folder(m3dgr)
-        rows.append(_row(f"real: M3DGR Dynamic01 (RealSense, frames 0-{args.frames - 1})",
+        rows.append(_row(f"real: M3DGR Dynamic01 (RealSense JPEG), frames 0-{args.frames - 1}",
                          measure(frames[:args.frames])))
-        rows.append(_row("real: M3DGR Dynamic01 (all 600)", measure(frames)))
+        rows.append(_row("real: M3DGR Dynamic01, all 600", measure(frames)))
+        sheet.append(_panels(frames[200:200 + args.frames],
+                             f"real: M3DGR Dynamic01 (RealSense), frames 200-{199 + args.frames}"))
     tum = [p for p in (args.real / "tum_fr3_walking" / "rgb", args.real / "tum_frame") if p.is_dir()]
     tum_frames = [f for folder in tum for f in read_folder(folder)]
     if len(tum_frames) >= 2:
-        rows.append(_row("real: TUM fr3 walking (Kinect v1, 4 single frames: noise and blur only)",
+        # seconds apart, not consecutive: their exposure columns say nothing
+        rows.append(_row(f"real: TUM fr3 walking (Kinect v1 PNG), {len(tum_frames)} single frames",
                          measure(tum_frames)))
+        sheet.append(_panels(tum_frames[:3], "real: TUM fr3 walking (Kinect v1)"))
     for preset in ("walking", "static"):
-        for faults in (False, True):
-            rows.append(_row(f"generated: {preset}, camera_faults={str(faults).lower()}",
-                             measure(_generated(preset, args.frames, args.seed, camera_faults=faults))))
+        for faults in (True, False):
+            frames = _generated(preset, args.frames, args.seed, camera_faults=faults)
+            name = f"generated: {preset}, camera_faults={str(faults).lower()}"
+            rows.append(_row(name, measure(frames)))
+            if preset == "walking" or faults:
+                sheet.append(_panels(frames, name))
     table = HEADER + "\n" + "\n".join(rows)
     print(table)
+    if args.sheet:
+        args.sheet.parent.mkdir(parents=True, exist_ok=True)
+        image = np.concatenate(sheet, axis=0)
+        if not cv2.imwrite(str(args.sheet), image[..., ::-1], [cv2.IMWRITE_PNG_COMPRESSION, 9]):
+            raise OSError(f"could not write {args.sheet}")
     return table
 
 
