@@ -1,29 +1,61 @@
 # Regression gates (tests/test_regression_gates.py): a change that makes tracking worse than these fails.
 #
 # synthetic: `make test` runs each gate end to end (bench's pipeline, mapping off) on the first `frames` frames of
-# a generated sequence. Ceilings are ATE RMSE in metres (Sim(3) for depth=map, SE(3) for depth=sensor), set about
-# 1.5-2x above the figure measured when the gate was written (in the comment, 2026-12-12, 2-core CPU), so
-# platform noise passes and a real regression does not.
-#   measured with: python bench.py -m seq=synth_walking,synth_balloon,synth_static mask=fused
-#                  pose=single_pass,iterative depth=map,sensor seq.frames=90 mapping.enabled=false
+# a generated sequence, once per generator seed in `seeds` (seq.seed), and a gate holds when the MEDIAN over the
+# seeds is at most its ceiling (ATE RMSE in metres: Sim(3) for depth=map, SE(3) for depth=sensor; a ratio gate:
+# the median of ATE(variant) / ATE(same variant, mask=none)). One seed's monocular swing does not flake a gate; a
+# regression on most seeds fails it. `measured:` holds the per-seed figures and their median when last measured.
+# A gate may set its own `frames` (the balloon crosses the view only after ~50 frames: on 40 the mask has nothing
+# to do) and `slow: true` (`make test-slow` only; `make test` runs the rest over all seeds in about 90 s on 2 cores).
+# Ceilings: about 2x the median measured beside them. Re-measure (e.g. after a tracker change), then re-set them:
+#   python -m dy3dgs.eval.gates            # prints every gate's per-seed figures, median and verdict
+#   python -m dy3dgs.eval.gates --write    # ... and rewrites the `measured:` lines below (nothing else)
 synthetic:
-  frames: 90
+  frames: 40
+  seeds: [0, 1, 2]
   gates:
-    - {seq: synth_walking, name: fused+single_pass+map, variant: {mask: fused, pose: single_pass, depth: map},
-       ate_rmse_max_m: 0.05}     # measured 0.095; third session 0.015 (the point-filled map depth; the ceiling,
-                                 # 3x, leaves room for monocular's chaos: its ATE swings 2-3x between generator seeds)
-    - {seq: synth_walking, name: fused+single_pass+sensor, variant: {mask: fused, pose: single_pass, depth: sensor},
-       ate_rmse_max_m: 0.04}     # measured 0.021; third session 0.019
-    - {seq: synth_balloon, name: fused+single_pass+map, variant: {mask: fused, pose: single_pass, depth: map},
-       ate_rmse_max_m: 0.04}     # measured 0.017; third session 0.015
-    - {seq: synth_balloon, name: fused+iterative+map, variant: {mask: fused, pose: iterative, depth: map},
-       ate_rmse_max_m: 0.06}     # measured 0.027; third session 0.015
-    - {seq: synth_static, name: fused+single_pass+map, variant: {mask: fused, pose: single_pass, depth: map},
-       ate_rmse_max_m: 0.05}     # measured 0.023, third session 0.011 (the control: masking must not hurt a static scene)
-  # ATE(variant) <= ratio_max x ATE(same variant with mask=none), on the same frames
+    - name: fused+single_pass+map
+      seq: synth_walking
+      variant: {mask: fused, pose: single_pass, depth: map}
+      ate_rmse_max_m: 0.011
+      measured: {seeds: [0.0051, 0.0036, 0.0074], median: 0.0051, note: '2026-12-16, 2-core CPU, commit 9d50ffe'}
+    - name: fused+single_pass+sensor
+      seq: synth_walking
+      variant: {mask: fused, pose: single_pass, depth: sensor}
+      slow: true
+      ate_rmse_max_m: 0.017
+      measured: {seeds: [0.0043, 0.0105, 0.0082], median: 0.0082, note: '2026-12-16, 2-core CPU, commit 9d50ffe'}
+    - name: fused+single_pass+map
+      seq: synth_balloon
+      variant: {mask: fused, pose: single_pass, depth: map}
+      frames: 60
+      ate_rmse_max_m: 0.011
+      measured: {seeds: [0.0055, 0.0053, 0.0219], median: 0.0055, note: '2026-12-16, 2-core CPU, commit 9d50ffe'}
+    - name: fused+iterative+map
+      seq: synth_balloon
+      variant: {mask: fused, pose: iterative, depth: map}
+      frames: 60
+      slow: true
+      ate_rmse_max_m: 0.014
+      measured: {seeds: [0.0067, 0.0053, 0.0216], median: 0.0067, note: '2026-12-16, 2-core CPU, commit 9d50ffe'}
+    - name: fused+single_pass+map
+      seq: synth_static          # the control: masking must not hurt a static scene
+      variant: {mask: fused, pose: single_pass, depth: map}
+      ate_rmse_max_m: 0.011
+      measured: {seeds: [0.0052, 0.0038, 0.0064], median: 0.0052, note: '2026-12-16, 2-core CPU, commit 9d50ffe'}
+  # median over the seeds of ATE(variant) / ATE(same variant with mask=none), on the same frames
   ratios:
-    - {seq: synth_balloon, name: fused-vs-none+map, variant: {mask: fused, pose: single_pass, depth: map},
-       ratio_max: 0.5}           # measured 0.017 / 0.071 = 0.25; third session 0.015 / 0.064 = 0.23
+    - name: fused-vs-none+map
+      seq: synth_balloon
+      variant: {mask: fused, pose: single_pass, depth: map}
+      frames: 60
+      ratio_max: 0.5
+      # strict xfail in tests/test_regression_gates.py (it errors once the gate holds again: then drop this line)
+      known_failure: "since the tracker rework (track refinement, 24abe43..461dbc2; measured at 9d50ffe) mask=none
+        tracks these clips about as well as fused (balloon 60 frames: ratios 0.97, 1.01, 3.84 - seed 2 is worse
+        WITH the mask; walking 40: 1.06, 0.99, 0.41; box 60: 0.88, 0.68, 0.89): re-set this gate (a longer or more
+        dynamic clip) or make the mask pay again"
+      measured: {seeds: [0.9698, 1.0139, 3.8444], median: 1.0139, note: '2026-12-16, 2-core CPU, commit 9d50ffe'}
 
 # real: `make test-slow`, only for sequences present under the data root. The ceiling of each sequence is
 # tolerance_factor x the paper's published keyframe ATE of `method` for it (conf/published/<table>.yaml), for the

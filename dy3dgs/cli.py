@@ -1,6 +1,6 @@
 """The `dy3dgs` command: list components, download data, write synthetic sequences.
 
-    dy3dgs list                                   every component kind with its components
+    dy3dgs list                                   every choice of every group (conf/GROUP/NAME.yaml)
     dy3dgs download tum_fr3_walking_xyz ...       fetch, verify and unpack sequences into the data root
     dy3dgs synth balloon --layout bonn --out DIR --name rgbd_bonn_balloon2   a synthetic stand-in
     dy3dgs synth walking --out DIR --set camera_faults=false                   ... through an ideal camera

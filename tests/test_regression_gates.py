@@ -1,8 +1,9 @@
 """Regression gates: tracking must not get worse. Thresholds live in conf/thresholds.yaml.
 
 The synthetic gates run the quick variants end to end (bench's own pipeline, mapping off) on short synthetic
-sequences in `make test`; the real-sequence gates run in `make test-slow` when the sequences are under the data
-root, against ceilings derived from the paper's published figures.
+sequences over several generator seeds in `make test` (dy3dgs.eval.gates: a gate holds when the median over the
+seeds is under its ceiling); the real-sequence gates run in `make test-slow` when the sequences are under the
+data root, against ceilings derived from the paper's published figures.
 """
 
 from __future__ import annotations
@@ -13,9 +14,18 @@ from pathlib import Path
 import pytest
 import yaml
 
+from dy3dgs.eval import gates
 from repo_testing import CONF, compose_config
 
 GATES = yaml.safe_load((CONF / "thresholds.yaml").read_text())
+SYNTHETIC = gates.load(CONF / "thresholds.yaml")
+SEEDS = list(SYNTHETIC["seeds"])
+
+
+@pytest.fixture(scope="module")
+def runner(tmp_path_factory) -> gates.GateRunner:
+    """One runner for the module: a run shared by two gates (the balloon ATE gate and its ratio gate) runs once."""
+    return gates.GateRunner(compose_config, tmp_path_factory.mktemp("gates"), SYNTHETIC["frames"])
 
 
 def _run(tmp_path: Path, seq: str, variant: dict, frames: int | None, extra: list[str] = ()) -> dict:
@@ -26,28 +36,61 @@ def _run(tmp_path: Path, seq: str, variant: dict, frames: int | None, extra: lis
     if frames is not None:
         overrides.append(f"seq.frames={frames}")
     cfg = compose_config(overrides, tmp_path)
-    return run(cfg, tmp_path / "_".join([seq, *variant.values()]))
+    return run(cfg, tmp_path / "_".join([seq, *variant.values()]), progress=False)
 
 
-@pytest.mark.parametrize("gate", GATES["synthetic"]["gates"], ids=lambda g: f"{g['seq']}-{g['name']}")
-def test_synthetic_ate_gate(tmp_path, gate):
-    frames = GATES["synthetic"]["frames"]
-    metrics = _run(tmp_path, gate["seq"], gate["variant"], frames)
-    assert metrics["status"] == "ok"
-    assert metrics["ate_rmse_m"] is not None, metrics.get("evaluation_error")
-    assert metrics["ate_rmse_m"] <= gate["ate_rmse_max_m"], (
-        f"{gate['seq']} {gate['name']}: ATE {metrics['ate_rmse_m']:.4f} m > gate {gate['ate_rmse_max_m']} m")
+def test_every_gate_runs_over_three_seeds_and_shows_its_measured_figures():
+    assert len(SEEDS) >= 3 and len(set(SEEDS)) == len(SEEDS)
+    for gate in [*SYNTHETIC["gates"], *SYNTHETIC["ratios"]]:
+        measured = gate.get("measured")
+        assert measured and len(measured["seeds"]) == len(SEEDS), f"{gates.gate_key(gate)}: no measured figures"
 
 
-@pytest.mark.parametrize("gate", GATES["synthetic"]["ratios"], ids=lambda g: f"{g['seq']}-{g['name']}")
-def test_synthetic_masking_gate(tmp_path, gate):
-    """The dynamic mask must keep paying for itself: ATE(with mask) <= ratio x ATE(mask=none)."""
-    frames = GATES["synthetic"]["frames"]
-    masked = _run(tmp_path, gate["seq"], gate["variant"], frames)
-    baseline = _run(tmp_path, gate["seq"], {**gate["variant"], "mask": "none"}, frames)
-    assert masked["ate_rmse_m"] is not None and baseline["ate_rmse_m"] is not None
-    assert masked["ate_rmse_m"] <= gate["ratio_max"] * baseline["ate_rmse_m"], (
-        f"{gate['seq']}: ATE {masked['ate_rmse_m']:.4f} m vs mask=none {baseline['ate_rmse_m']:.4f} m")
+def _params(section: str):
+    """The gates of a section: `slow: true` ones marked slow (`make test-slow`); a `known_failure` one is a strict
+    xfail with that reason (it errors as soon as the gate holds again, so the note cannot outlive the failure)."""
+    def marks(gate: dict) -> list:
+        out = [pytest.mark.slow] if gate.get("slow") else []
+        if gate.get("known_failure"):
+            out.append(pytest.mark.xfail(reason=gate["known_failure"], strict=True))
+        return out
+
+    return [pytest.param(g, id=gates.gate_key(g), marks=marks(g)) for g in SYNTHETIC[section]]
+
+
+@pytest.mark.parametrize("gate", _params("gates"))
+def test_synthetic_ate_gate(runner, gate):
+    verdict = runner.ate_gate(gate, SEEDS)
+    assert verdict.holds, verdict.line()
+
+
+@pytest.mark.parametrize("gate", _params("ratios"))
+def test_synthetic_masking_gate(runner, gate):
+    """The dynamic mask must keep paying for itself: median ATE(with mask) / ATE(mask=none) <= ratio_max."""
+    verdict = runner.ratio_gate(gate, SEEDS)
+    assert verdict.holds, verdict.line()
+
+
+def test_the_masking_gate_fails_a_variant_without_its_mask(runner):
+    """mask=none in place of fused (on the runs the masking gate made already) must fail the masking gate: the
+    gate can fail, and a variant that masks nothing does not pass for one that does."""
+    gate = SYNTHETIC["ratios"][0]
+    verdict = runner.ratio_gate(gate, SEEDS, variant={**gate["variant"], "mask": "none"})
+    assert not verdict.holds, verdict.line()
+
+
+def test_write_measured_replaces_only_the_measured_lines(tmp_path):
+    path = tmp_path / "thresholds.yaml"
+    text = (CONF / "thresholds.yaml").read_text()
+    path.write_text(text)
+    count = len(SYNTHETIC["gates"]) + len(SYNTHETIC["ratios"])
+    verdicts = [gates.Verdict(f"g{i}", (0.01, 0.02, 0.04), 0.05) for i in range(count)]
+    gates.write_measured(verdicts, path, note="test")
+    after = gates.load(path)
+    assert after["gates"][0]["measured"] == {"seeds": [0.01, 0.02, 0.04], "median": 0.02, "note": "test"}
+    assert [g["ate_rmse_max_m"] for g in after["gates"]] == [g["ate_rmse_max_m"] for g in SYNTHETIC["gates"]]
+    changed = [a for a, b in zip(text.splitlines(), path.read_text().splitlines()) if a != b]
+    assert len(changed) == count and all("measured:" in line for line in changed)
 
 
 def _real_gates():

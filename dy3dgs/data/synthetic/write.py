@@ -144,7 +144,7 @@ def _write(folder: Path, name: str, config: SceneConfig, layout: str, seed: int,
         for sub in ("rgb", "depth", "dynamic_mask"):
             (folder / sub).mkdir(parents=True)
         _write_tum_text(folder, name, recording)
-    n_workers = workers if workers is not None else (min(2, os.cpu_count() or 1) if config.frames >= 60 else 1)
+    n_workers = workers if workers is not None else (min(2, os.cpu_count() or 1) if config.frames >= 30 else 1)
     chunks = [list(range(i, config.frames, n_workers)) for i in range(n_workers)]
     if n_workers <= 1:
         _write_frames(folder, config, layout, seed, chunks[0], shown.update)
