@@ -6,6 +6,7 @@ ba_iterations: 10           # solver evaluations per bundle adjustment
 ba_max_points: 600          # map points per bundle adjustment (random subset)
 ba_huber_px: 1.5            # Huber corner of the bundle adjustment (px)
 ba_anchor_px_per_m: 50.0    # RGB-D: prior pulling BA points to their sensor depth (px per metre)
+ba_birth_anchors: true      # BA also holds fixed the older keyframes where the window's points were first seen
 ba_fixed_monocular: 1       # monocular: oldest keyframes held fixed in BA (2 fixes the scale gauge; measured mixed)
 process_width: 320          # front-end resolution (frames are downsized to it)
 process_height: 240         # null keeps the frame's aspect ratio

@@ -49,6 +49,8 @@ class LocalMapConfig:
     adjustment (>= 2); bundle_adjustment: run it at all; ba_iterations, ba_max_points, ba_huber_px: its budget and
     robust-loss corner (px); ba_anchor_px_per_m: RGB-D prior pulling points to their sensor depth (px per metre);
     ba_fixed_monocular: keyframes held fixed at the old end of a monocular window (2 fixes the scale gauge);
+    ba_birth_anchors: also hold fixed, with their observations, the older keyframes where the window's points were
+    first seen (ties each window to the older map);
     triangulation_min_deg: smallest triangulation angle of a new monocular point; triangulate_every_frame: also
     triangulate unmapped tracks at every frame, not only at keyframes."""
 
@@ -61,6 +63,7 @@ class LocalMapConfig:
     ba_huber_px: float = 1.5
     ba_anchor_px_per_m: float = 50.0
     ba_fixed_monocular: int = 1
+    ba_birth_anchors: bool = True
     triangulation_min_deg: float = 1.0
     triangulate_every_frame: bool = False
 

@@ -136,30 +136,32 @@ class LocalMap:
         self.tracks.drop(~bad)
 
     def triangulate_new(self, T_wc: np.ndarray) -> None:
-        """Triangulate unmapped tracks between their oldest kept keyframe observation and the current pose T_wc."""
-        ids_now, uv_now = self.tracks.ids, self.tracks.positions
-        unmapped = ~self.tracks.has_point(ids_now)
-        for kf in self.keyframe_indices[:-1]:
-            if kf not in self.tracks.observations or not unmapped.any():
+        """Triangulate unmapped tracks between their birth keyframe (the longest baseline they have) and the current
+        pose T_wc; kept where both views see the point in front, reproject within 1.5 px and the rays meet at more
+        than `triangulation_min_deg`."""
+        tracks = self.tracks
+        ids_now, uv_now = tracks.ids, tracks.positions
+        unmapped = ~tracks.has_point(ids_now)
+        births = tracks.birth_keyframe[ids_now]
+        for kf in np.unique(births[unmapped]):
+            if kf < 0 or kf not in self.kf_poses:
                 continue
-            ids_kf, uv_kf = self.tracks.observations[kf]
-            common, i_now, i_kf = np.intersect1d(ids_now[unmapped], ids_kf, return_indices=True)
-            if len(common) < 8:
+            sel = np.flatnonzero(unmapped & (births == kf))
+            if len(sel) < 8:
                 continue
-            i_now = np.nonzero(unmapped)[0][i_now]
+            ids, uv_b, uv_c = ids_now[sel], tracks.birth_uv[ids_now[sel]], uv_now[sel]
             T_a = invert(self.kf_poses[kf])
             T_b = invert(T_wc)
-            Xw = triangulate(self.K @ T_a[:3], self.K @ T_b[:3], uv_kf[i_kf], uv_now[i_now])
+            Xw = triangulate(self.K @ T_a[:3], self.K @ T_b[:3], uv_b, uv_c)
             Xa = Xw @ T_a[:3, :3].T + T_a[:3, 3]
             Xb = Xw @ T_b[:3, :3].T + T_b[:3, 3]
-            err = np.zeros(len(common))
-            for Xc, uv in ((Xa, uv_kf[i_kf]), (Xb, uv_now[i_now])):
+            err = np.zeros(len(ids))
+            for Xc, uv in ((Xa, uv_b), (Xb, uv_c)):
                 proj = Xc[:, :2] / np.maximum(Xc[:, 2:], 1e-9) * [self.K[0, 0], self.K[1, 1]] + self.K[:2, 2]
                 err = np.maximum(err, np.linalg.norm(proj - uv, axis=1))
             angle = parallax_deg(Xa, T_b @ invert(T_a))
             good = (Xa[:, 2] > 0) & (Xb[:, 2] > 0) & (err < 1.5) & (angle > self.config.triangulation_min_deg)
-            self.tracks.xyz[common[good]] = Xw[good]
-            unmapped[i_now[good]] = False
+            tracks.xyz[ids[good]] = Xw[good]
 
     def point_depth(self, T_wc: np.ndarray, intrinsics: Intrinsics, splat_px: int) -> np.ndarray | None:
         """HxW float32 depth (metres, 0 = unknown) of the map points seen from T_wc at `intrinsics`' size, each a
@@ -201,6 +203,8 @@ class LocalMap:
         # holds it (measured mixed: see conf/tracking/default.yaml)
         n_fixed = max(1, self.config.ba_fixed_monocular) if self.monocular else 1
         fixed = set(window[:min(n_fixed, len(window) - 1)])
+        if self.config.ba_birth_anchors:
+            self._add_birth_anchors(window, poses, obs, fixed)
         result = local_bundle_adjustment(poses, obs, self.tracks.xyz, self.K, fixed, self.config.ba_huber_px,
                                          self.config.ba_max_points, self.config.ba_iterations, rng=self.rng,
                                          anchors=self.tracks.anchor,
@@ -213,3 +217,23 @@ class LocalMap:
             self.tracks.xyz[i] = X
         if len(result.outlier_ids):
             self.tracks.xyz[result.outlier_ids] = np.nan
+
+    def _add_birth_anchors(self, window: list[int], poses: dict, obs: dict, fixed: set[int]) -> None:
+        """Add, as fixed views, the keyframes older than the window where the window's points were first seen, with
+        those first observations (ORB-SLAM holds the keyframes outside its local window that see its points fixed in
+        the same way): the window's points stay tied to the older map, so its scale cannot drift freely from one
+        window to the next. Edits `poses`, `obs` and `fixed` in place."""
+        tracks = self.tracks
+        seen = [obs[k][0] for k in obs]
+        if not seen:
+            return
+        ids = np.unique(np.concatenate(seen))
+        ids = ids[tracks.has_point(ids)]
+        births = tracks.birth_keyframe[ids]
+        for kf in np.unique(births):
+            if kf < 0 or kf in poses or kf not in self.kf_poses:
+                continue
+            born = ids[births == kf]
+            poses[int(kf)] = self.kf_poses[kf]
+            obs[int(kf)] = (born, tracks.birth_uv[born])
+            fixed.add(int(kf))

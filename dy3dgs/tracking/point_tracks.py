@@ -21,6 +21,10 @@ class TrackSet:
         self.positions = np.zeros((0, 2), dtype=np.float64)
         self.xyz = np.full((capacity, 3), np.nan)
         self.anchor = np.full((capacity, 3), np.nan)  # xyz as a depth sensor measured it (RGB-D), for BA
+        # the keyframe a track was first observed in (-1: not yet) and where: the longest baseline to triangulate
+        # it from, kept after that keyframe's observations have left the bundle-adjustment window
+        self.birth_keyframe = np.full(capacity, -1, dtype=np.int64)
+        self.birth_uv = np.full((capacity, 2), np.nan)
         self.observations: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._next_id = 0
 
@@ -36,6 +40,8 @@ class TrackSet:
             extra = np.full((max(needed, 2 * len(self.xyz)) - len(self.xyz), 3), np.nan)
             self.xyz = np.concatenate([self.xyz, extra])
             self.anchor = np.concatenate([self.anchor, extra])
+            self.birth_keyframe = np.concatenate([self.birth_keyframe, np.full(len(extra), -1, dtype=np.int64)])
+            self.birth_uv = np.concatenate([self.birth_uv, extra[:, :2]])
 
     def spawn(self, height: int, width: int, cell_px: int, gray: np.ndarray | None = None,
               forbidden: np.ndarray | None = None, min_gradient: float = 8.0) -> np.ndarray:
@@ -113,8 +119,12 @@ class TrackSet:
         self.ids, self.positions = self.ids[keep], self.positions[keep]
 
     def observe(self, keyframe: int) -> None:
-        """Record the active tracks' positions as the observations of keyframe `keyframe`."""
+        """Record the active tracks' positions as the observations of keyframe `keyframe` (and as the birth
+        observation of tracks seen for the first time)."""
         self.observations[keyframe] = (self.ids.copy(), self.positions.copy())
+        newborn = self.birth_keyframe[self.ids] < 0
+        self.birth_keyframe[self.ids[newborn]] = keyframe
+        self.birth_uv[self.ids[newborn]] = self.positions[newborn]
 
     def forget_keyframe(self, keyframe: int) -> None:
         self.observations.pop(keyframe, None)

@@ -59,12 +59,15 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
     p1, status, _ = cv2.calcOpticalFlowPyrLK(reference_gray, current_gray, p0, p1.copy(), winSize=win,
                                              maxLevel=config.levels, criteria=_CRITERIA,
                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-    back, status_back, _ = cv2.calcOpticalFlowPyrLK(current_gray, reference_gray, p1, p0.copy(), winSize=win,
-                                                    maxLevel=config.levels, criteria=_CRITERIA,
-                                                    flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-    measured = status.ravel().astype(bool) & status_back.ravel().astype(bool)
+    measured = status.ravel().astype(bool)
+    backward = np.zeros(len(p0))
+    if config.backward_px > 0:
+        back, status_back, _ = cv2.calcOpticalFlowPyrLK(current_gray, reference_gray, p1, p0.copy(), winSize=win,
+                                                        maxLevel=config.levels, criteria=_CRITERIA,
+                                                        flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+        measured &= status_back.ravel().astype(bool)
+        backward = np.linalg.norm(back.reshape(-1, 2) - p0.reshape(-1, 2), axis=1) / scale
     new_uv = (p1.reshape(-1, 2).astype(np.float64) + 0.5) / scale - 0.5
-    backward = np.linalg.norm(back.reshape(-1, 2) - p0.reshape(-1, 2), axis=1) / scale
     correction = np.linalg.norm(new_uv - chained_uv[finite], axis=1)
     good = measured & (backward <= config.backward_px) & (correction <= config.max_correction_px)
     bad = measured & ~good

@@ -33,7 +33,7 @@ def ba_calls(monkeypatch) -> list:
 
 def test_monocular_bundle_adjustment_holds_the_two_oldest_keyframes(box_room, ba_calls):
     """One fixed keyframe leaves a monocular window's scale free; two fix it (window of 3 or more)."""
-    tracker = make_monocular(box_room, keyframe_every=5, ba_fixed_monocular=2)
+    tracker = make_monocular(box_room, keyframe_every=5, ba_fixed_monocular=2, ba_birth_anchors=False)
     for frame, _, _ in box_room.frames(40):
         tracker.track(Frame(frame.index, frame.timestamp, frame.rgb, None))
     windows = [(w, f) for w, f in ba_calls if len(w) >= 3]
@@ -44,10 +44,23 @@ def test_monocular_bundle_adjustment_holds_the_two_oldest_keyframes(box_room, ba
 
 
 def test_by_default_a_monocular_window_holds_one_keyframe(box_room, ba_calls):
-    tracker = make_monocular(box_room, keyframe_every=5)
+    tracker = make_monocular(box_room, keyframe_every=5, ba_birth_anchors=False)
     for frame, _, _ in box_room.frames(30):
         tracker.track(Frame(frame.index, frame.timestamp, frame.rgb, None))
     assert ba_calls and all(fixed == {window[0]} for window, fixed in ba_calls)
+
+
+def test_birth_anchors_add_the_older_keyframes_that_first_saw_the_points_as_fixed_views(box_room, ba_calls):
+    """With a window of 2 keyframes, points first seen further back tie the window to those keyframes: they join
+    the adjustment, held fixed, so the window's scale is not free to drift."""
+    tracker = make_monocular(box_room, keyframe_every=5, ba_window=2)
+    for frame, _, _ in box_room.frames(45):
+        tracker.track(Frame(frame.index, frame.timestamp, frame.rgb, None))
+    anchored = [(w, f) for w, f in ba_calls if len(w) > 2]
+    assert anchored, "no bundle adjustment took in an older keyframe"
+    for w, f in anchored:
+        newest_two = set(sorted(w)[-2:])
+        assert set(w) - newest_two <= f  # every keyframe older than the window is held fixed
 
 
 def test_points_that_move_between_the_two_views_are_dropped(box_room):
