@@ -351,6 +351,7 @@ def _ground_truth_free_metrics(gt_traj: Trajectory | None, est: Trajectory, trac
 def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tracker, mapper, mapping_summary,
                    state: RunState, mask_scores: _MaskScoring, memory, wall_start: float, status: str,
                    error: str | None, wall_s: float | None = None) -> dict[str, Any]:
+    from dy3dgs.eval.memory import peak_rss_mb
     from dy3dgs.eval.trajectory_io import write_tum_trajectory
     from dy3dgs.report import records
 
@@ -386,7 +387,6 @@ def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tr
         "mapping_ms_per_kf": mapping_summary.mapping_ms_per_kf if mapping_summary else None,
         "network_update_ms": _mean(state.stage_ms.get("network_update", [])),
         "stage_ms": {stage: _mean(v) for stage, v in state.stage_ms.items()},
-        "mem_peak_mb": memory.peak_rss_mb,
         "cuda_mem_peak_mb": memory.cuda_peak_mb,
         "wall_s": wall_s,
         "timing_group": cfg.get("timing_group"),
@@ -399,6 +399,8 @@ def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tr
         metrics.update(_mapping_outputs(cfg, out_dir, sequence, tracker, mapper, mapping_summary, state))
     if cfg.save_figures and ground_truth.trajectory is not None and len(est) >= 3:
         _plot_trajectory(ground_truth.trajectory, est, out_dir / "trajectory.png", monocular)
+    # the process's high-water mark now, after the map's export and scoring too (as /usr/bin/time reports it)
+    metrics["mem_peak_mb"] = peak_rss_mb()
     metrics["provenance"] = records.provenance()
     metrics["config_hash"] = run_id
     metrics["cell_hash"] = records.cell_identity(OmegaConf.to_container(cfg, resolve=True))

@@ -136,7 +136,9 @@ def test_ground_truth_of_another_time_span_fails_before_the_first_frame(tmp_path
         run(compose_config([*QUICK, "seq=tum", f"seq.path={folder}"], tmp_path), tmp_path / "out")
 
 
-def test_outputs_follow_the_users_umask(tmp_path, tum_copy):
+def test_outputs_follow_the_users_umask_and_memory_is_the_process_peak(tmp_path, tum_copy):
+    import resource
+
     from dy3dgs.pipeline import run
 
     previous = os.umask(0o022)
@@ -144,6 +146,8 @@ def test_outputs_follow_the_users_umask(tmp_path, tum_copy):
         metrics = run(compose_config([*QUICK, "seq=tum", f"seq.path={tum_copy}"], tmp_path), tmp_path / "out")
     finally:
         os.umask(previous)
+    # the process's high-water mark, as getrusage and /usr/bin/time report it (2 MB: what writing the record took)
+    assert metrics["mem_peak_mb"] >= resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0 - 2.0
     record = next((tmp_path / "records" / "runs").glob("*.json"))
     for path in (tmp_path / "out" / "metrics.json", tmp_path / "out" / "config.yaml",
                  tmp_path / "out" / "trajectory.txt", record):
