@@ -24,6 +24,8 @@ pose_mask_dilate_px: 4      # dynamic mask grown by this many px before the pose
 use_map_tracks: true        # pose from static map points + flow-chained tracks (frame-to-map)
 triangulation_min_deg: 1.0  # smallest triangulation angle of a new monocular map point (degrees)
 init_motion_px: 0.0         # two-view init: drop points off their track by > this px in a frame in between (0 = off; 3 = tried)
+reacquire_below: 0          # monocular: below this many tracked map points, re-find map points whose tracks died (0 = off;
+                            # 200 measured neutral on ATE over the tuning seeds, but it avoids re-initialisations)
 triangulate_every_frame: false  # monocular: triangulate new points every frame, not only at keyframes
 render_fill_below: 0.0      # Gaussian-map render fills the map depth when points cover less of the view (0 = never:
                             # measured no more accurate than the point fill, at 28 % of the tracking FPS) ...

@@ -52,7 +52,8 @@ class LocalMapConfig:
     ba_birth_anchors: also hold fixed, with their observations, the older keyframes where the window's points were
     first seen (ties each window to the older map);
     triangulation_min_deg: smallest triangulation angle of a new monocular point; triangulate_every_frame: also
-    triangulate unmapped tracks at every frame, not only at keyframes."""
+    triangulate unmapped tracks at every frame, not only at keyframes; reacquire_below: monocular, when fewer map
+    points than this are tracked, points whose tracks died (an occluder passed) are looked for again (0 = off)."""
 
     keyframe_every: int = 10
     min_map_points: int = 80
@@ -66,6 +67,7 @@ class LocalMapConfig:
     ba_birth_anchors: bool = True
     triangulation_min_deg: float = 1.0
     triangulate_every_frame: bool = False
+    reacquire_below: int = 0
 
 
 @dataclass

@@ -103,6 +103,47 @@ class LocalMap:
         refined[slipped] = np.nan
         return refined
 
+    def reacquire_points(self, T_wc: np.ndarray, gray_now: np.ndarray | None, forbidden: np.ndarray | None) -> int:
+        """Find map points whose tracks died (an occluding person, a slip) again: each point of the kept keyframes'
+        observations that no active track carries is projected with the current pose T_wc and re-measured by LK
+        from where its newest keyframe saw it, the projection as the starting guess; where LK agrees (the
+        `track_refinement` checks) the track is revived there. Points on HxW `forbidden` pixels (dynamic) are
+        skipped. -> number of revived tracks. Without it an occlusion empties the map and forces a monocular
+        re-initialisation, which resets the scale."""
+        if not self.refinement.enabled or gray_now is None:
+            return 0
+        tracks = self.tracks
+        active = set(tracks.ids.tolist())
+        T_cw = invert(T_wc)
+        scale = gray_now.shape[1] / self.proc.width
+        revived = 0
+        for kf in sorted((k for k in tracks.observations if k in self.kf_gray), reverse=True):
+            ids, uv_kf = tracks.observations[kf]
+            pick = np.array([i not in active for i in ids.tolist()], bool) & tracks.has_point(ids)
+            if not pick.any():
+                continue
+            ids, uv_kf = ids[pick], uv_kf[pick]
+            cam = tracks.xyz[ids] @ T_cw[:3, :3].T + T_cw[:3, 3]
+            front = cam[:, 2] > 1e-6
+            uv = np.full((len(ids), 2), -1.0)
+            uv[front] = cam[front, :2] / cam[front, 2:] * [self.K[0, 0], self.K[1, 1]] + self.K[:2, 2]
+            inside = front & (uv[:, 0] >= 0) & (uv[:, 0] <= self.proc.width - 1) & (uv[:, 1] >= 0) & \
+                (uv[:, 1] <= self.proc.height - 1)
+            if forbidden is not None and inside.any():
+                rows = np.rint(uv[inside, 1]).astype(int)
+                cols = np.rint(uv[inside, 0]).astype(int)
+                inside[np.flatnonzero(inside)[forbidden[rows, cols]]] = False
+            if not inside.any():
+                continue
+            ids, uv_kf, uv = ids[inside], uv_kf[inside], uv[inside]
+            measured = np.zeros(len(ids), bool)
+            found, _ = refine_from_reference(self.kf_gray[kf], gray_now, uv_kf, uv, scale, self.refinement,
+                                             measured)
+            tracks.revive(ids[measured], found[measured])
+            active.update(ids[measured].tolist())
+            revived += int(measured.sum())
+        return revived
+
     def mapped_count(self) -> int:
         return int(self.tracks.has_point(self.tracks.ids).sum())
 

@@ -114,6 +114,14 @@ class TrackSet:
         keep &= np.isfinite(new).all(axis=1)
         self.ids, self.positions = self.ids[keep], new[keep]
 
+    def revive(self, ids: np.ndarray, positions: np.ndarray) -> None:
+        """Make tracks `ids` (not active, with a 3D point) active again at the (n, 2) `positions`: a map point found
+        again after an occlusion or a slip keeps its identity, its point and its observations."""
+        if not len(ids):
+            return
+        self.ids = np.concatenate([self.ids, ids])
+        self.positions = np.concatenate([self.positions, positions])
+
     def drop(self, keep: np.ndarray) -> None:
         """Keep only the active tracks flagged in the (n,) bool `keep`."""
         self.ids, self.positions = self.ids[keep], self.positions[keep]

@@ -36,14 +36,15 @@ _CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.01)
 
 
 def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, reference_uv: np.ndarray,
-                          chained_uv: np.ndarray, scale: float, config: TrackRefinementConfig
-                          ) -> tuple[np.ndarray, np.ndarray]:
+                          chained_uv: np.ndarray, scale: float, config: TrackRefinementConfig,
+                          measured_out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Re-measure tracks against the keyframe they were last observed in.
 
     reference_gray, current_gray: HxW uint8 images at the refinement resolution; reference_uv, chained_uv: (n, 2)
     positions in processing pixels (in the reference keyframe, and where the chained flow put them now);
     scale: refinement pixels per processing pixel. -> ((n, 2) refined positions in processing pixels, (n,) bool
-    slipped). Tracks that could not be measured (out of the image, textureless) keep their chained position."""
+    slipped). Tracks that could not be measured (out of the image, textureless) keep their chained position;
+    `measured_out`, an (n,) bool array when given, is set True where a track was measured and kept."""
     n = len(chained_uv)
     refined = chained_uv.copy()
     slipped = np.zeros(n, bool)
@@ -74,4 +75,7 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
     idx = np.flatnonzero(finite)
     refined[idx[good]] = new_uv[good]
     slipped[idx[bad]] = True
+    if measured_out is not None:
+        measured_out[:] = False
+        measured_out[idx[good]] = True
     return refined, slipped
