@@ -401,12 +401,8 @@ def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tr
         _plot_trajectory(ground_truth.trajectory, est, out_dir / "trajectory.png", monocular)
     # the process's high-water mark now, after the map's export and scoring too (as /usr/bin/time reports it)
     metrics["mem_peak_mb"] = peak_rss_mb()
-    metrics["provenance"] = records.provenance()
-    metrics["config_hash"] = run_id
-    metrics["cell_hash"] = records.cell_identity(OmegaConf.to_container(cfg, resolve=True))
-    records.write_json_atomic(out_dir / "metrics.json", metrics)
-    records.append_record(Path(str(cfg.records_dir)), metrics)
-    return metrics
+    return records.finish_run_record(OmegaConf.to_container(cfg, resolve=True), out_dir, run_id, metrics,
+                                     Path(str(cfg.records_dir)))
 
 
 def _mapping_outputs(cfg, out_dir, sequence, tracker, mapper, summary, state: RunState) -> dict[str, Any]:

@@ -112,9 +112,5 @@ def write_peer_record(cfg: DictConfig, out_dir: Path, sequence, result: PeerRun)
     }
     if cfg.save_figures and ground_truth.trajectory is not None and tracked >= 3:
         _plot_trajectory(ground_truth.trajectory, est, out_dir / "trajectory.png", monocular=True)
-    metrics["provenance"] = records.provenance()
-    metrics["config_hash"] = run_id
-    metrics["cell_hash"] = records.cell_identity(OmegaConf.to_container(cfg, resolve=True))
-    records.write_json_atomic(out_dir / "metrics.json", metrics)
-    records.append_record(Path(str(cfg.records_dir)), metrics)
-    return metrics
+    return records.finish_run_record(OmegaConf.to_container(cfg, resolve=True), out_dir, run_id, metrics,
+                                     Path(str(cfg.records_dir)))

@@ -233,6 +233,19 @@ def record_path(records_dir: str | Path, run_id: str) -> Path:
     return _runs_dir(records_dir) / f"{run_id}.json"
 
 
+def finish_run_record(resolved_cfg: Mapping[str, Any], out_dir: str | Path, run_id: str,
+                      metrics: dict[str, Any], records_dir: str | Path) -> dict[str, Any]:
+    """The last step of every run, ours or a peer's: stamp `metrics` with its provenance, config hash and cell hash,
+    write `out_dir/metrics.json` and append it to the records folder. -> the stamped metrics. Called last, so a
+    complete record means a complete run."""
+    metrics["provenance"] = provenance()
+    metrics["config_hash"] = run_id
+    metrics["cell_hash"] = cell_identity(resolved_cfg)
+    write_json_atomic(Path(out_dir) / "metrics.json", metrics)
+    append_record(records_dir, metrics)
+    return metrics
+
+
 def append_record(records_dir: str | Path, row: Mapping[str, Any]) -> Path:
     """Store one run's record as `records_dir/runs/<run_id>.json`, atomically; returns the file.
 
