@@ -256,16 +256,12 @@ def _track_sequence(cfg, sequence, tracker, mapper, state: RunState, mask_scores
     """The main loop: every frame through the tracker; keyframes to the mapper; `shown` told each frame."""
     from dy3dgs.mapping.mapper import Keyframe
 
-    skip_bad = str(cfg.bad_frames) == "skip"
-    for index in range(len(sequence)):
-        try:
-            frame = sequence.frame(index)
-        except Dy3dgsError as exc:
-            if not skip_bad:
-                raise
-            log.warning("skipping frame %d: %s", index, exc)
-            state.skipped_frames += 1
-            continue
+    from dy3dgs.data.base import readable_frames
+
+    def count_skipped(_index: int) -> None:
+        state.skipped_frames += 1
+
+    for index, frame in readable_frames(sequence, str(cfg.bad_frames) == "skip", count_skipped):
         t0 = time.perf_counter()
         result = tracker.track(frame)
         state.track_ms.append((time.perf_counter() - t0) * 1e3)

@@ -6,15 +6,36 @@ only evaluation reads. Selection options (`stride`, `first`, `last`, `resize`) a
 
 from __future__ import annotations
 
+import logging
 from abc import ABC, abstractmethod
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 import cv2
 import numpy as np
 
-from dy3dgs.errors import ConfigError
+from dy3dgs.errors import ConfigError, Dy3dgsError
 from dy3dgs.types import Frame, GroundTruth, Intrinsics
+
+log = logging.getLogger(__name__)
+
+
+def readable_frames(sequence: "Sequence", skip_bad: bool,
+                    on_skip: Callable[[int], None] | None = None) -> Iterator[tuple[int, Frame]]:
+    """(index, Frame) of every frame of `sequence` in order. A frame that cannot be read raises its Dy3dgsError, or
+    with `skip_bad` is logged, reported to `on_skip(index)` and left out - the one rule ours and the peers share,
+    so both methods see the same frames."""
+    for index in range(len(sequence)):
+        try:
+            frame = sequence.frame(index)
+        except Dy3dgsError as exc:
+            if not skip_bad:
+                raise
+            log.warning("skipping frame %d: %s", index, exc)
+            if on_skip is not None:
+                on_skip(index)
+            continue
+        yield index, frame
 
 
 class Sequence(ABC):

@@ -33,6 +33,7 @@ import cv2
 import numpy as np
 from omegaconf import DictConfig
 
+from dy3dgs.data.base import readable_frames
 from dy3dgs.errors import ConfigError, DatasetError, Dy3dgsError
 from dy3dgs.peers import PeerError
 from dy3dgs.peers.record import PeerRun, write_peer_record
@@ -118,20 +119,14 @@ def write_input(sequence, folder: Path, skip_bad: bool = False) -> DsoInput:
 
     A frame is a link to its stored file where the reader says the frame is that file (`image_file`), the file is
     PNG/JPEG and decodes to the same pixels; else it is written as PNG from `Frame.rgb`. A frame the reader cannot
-    read stops with its DatasetError, or with `skip_bad` is left out (counted in `skipped`)."""
+    read stops with its error, or with `skip_bad` is left out (counted in `skipped`), as in our own runs
+    (`readable_frames`)."""
     images = folder / "images"
     images.mkdir(parents=True, exist_ok=True)
     timestamps: list[float] = []
-    linked = skipped = 0
-    for index in range(len(sequence)):
-        try:
-            frame = sequence.frame(index)
-        except DatasetError as exc:
-            if not skip_bad:
-                raise
-            log.warning("skipping frame %d: %s", index, exc)
-            skipped += 1
-            continue
+    skipped_frames: list[int] = []
+    linked = 0
+    for index, frame in readable_frames(sequence, skip_bad, skipped_frames.append):
         number = len(timestamps)
         source = sequence.image_file(index)
         if source is not None and source.suffix.lower() in LINKABLE_SUFFIXES and _same_pixels(source, frame.rgb):
@@ -146,7 +141,7 @@ def write_input(sequence, folder: Path, skip_bad: bool = False) -> DsoInput:
     (folder / "times.txt").write_text(times_text(stamps))
     calib = folder / "calib.txt"
     calib.write_text(calib_text(sequence.intrinsics))
-    return DsoInput(images=images, calib=calib, timestamps=stamps, linked=linked, skipped=skipped)
+    return DsoInput(images=images, calib=calib, timestamps=stamps, linked=linked, skipped=len(skipped_frames))
 
 
 # --- running it ----------------------------------------------------------------------------------------------
