@@ -113,13 +113,12 @@ class LocalMap:
         if not self.refinement.enabled or gray_now is None:
             return 0
         tracks = self.tracks
-        active = set(tracks.ids.tolist())
         T_cw = invert(T_wc)
         scale = gray_now.shape[1] / self.proc.width
         revived = 0
         for kf in sorted((k for k in tracks.observations if k in self.kf_gray), reverse=True):
             ids, uv_kf = tracks.observations[kf]
-            pick = np.array([i not in active for i in ids.tolist()], bool) & tracks.has_point(ids)
+            pick = ~np.isin(ids, tracks.ids) & tracks.has_point(ids)  # revived ones are active by now
             if not pick.any():
                 continue
             ids, uv_kf = ids[pick], uv_kf[pick]
@@ -140,7 +139,6 @@ class LocalMap:
             found, _ = refine_from_reference(self.kf_gray[kf], gray_now, uv_kf, uv, scale, self.refinement,
                                              measured)
             tracks.revive(ids[measured], found[measured])
-            active.update(ids[measured].tolist())
             revived += int(measured.sum())
         return revived
 
