@@ -401,34 +401,58 @@ def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tr
                                      Path(str(cfg.records_dir)))
 
 
+# Held-out (non-keyframe) frames rendered at their estimated poses and scored, spread evenly over the run.
+HELD_OUT_VIEWS = 30
+
+
 def _mapping_outputs(cfg, out_dir, sequence, tracker, mapper, summary, state: RunState) -> dict[str, Any]:
-    """Static-scene quality of the map at keyframe poses (scored on ground-truth static pixels where the sequence
-    has masks, else on all pixels), the PLY, and a few renders."""
-    from dy3dgs.mapping.views import StaticView, score_static_views
+    """Static-scene quality of the map (scored on ground-truth static pixels where the sequence has masks, else
+    on all pixels) at the keyframes' poses (psnr_static, ssim_static) and at held-out non-keyframe frames'
+    estimated poses (psnr_static_heldout, ssim_static_heldout), the PLY, and a few labelled renders."""
+    from dy3dgs.mapping.views import StaticView, held_out_indices, score_static_views
 
     out: dict[str, Any] = {"gaussians": summary.gaussians, "nan_recoveries": summary.nan_recoveries,
                            "optimised_keyframes": getattr(summary, "optimised_keyframes", None),
-                           "psnr_static": None, "ssim_static": None}
+                           "psnr_static": None, "ssim_static": None,
+                           "psnr_static_heldout": None, "ssim_static_heldout": None, "heldout_views": 0}
     try:
         mapper.export_ply(out_dir / "map.ply")
     except Exception as exc:  # noqa: BLE001 - an export failure must not lose the run's metrics
         log.warning("PLY export failed: %s", exc)
     mask_for = sequence.ground_truth().mask_for
     poses = tracker.keyframe_poses()
+    trajectory = tracker.trajectory()
+    est_times = np.asarray(trajectory.timestamps, dtype=np.float64)
+    mask_label = "ground-truth dynamic (not scored)" if mask_for else "none (all pixels scored)"
 
-    def views():
+    def view(index: int, T_wc) -> StaticView:
+        frame = sequence.frame(index)
+        gt_mask = mask_for(index) if mask_for is not None else None
+        static = ~gt_mask if gt_mask is not None else np.ones(frame.shape, bool)
+        return StaticView(index, T_wc, frame.rgb, static)
+
+    def keyframe_views():
         for index in state.keyframe_indices:
             if index in poses:
-                frame = sequence.frame(index)
-                gt_mask = mask_for(index) if mask_for is not None else None
-                static = ~gt_mask if gt_mask is not None else np.ones(frame.shape, bool)
-                yield StaticView(index, poses[index], frame.rgb, static)
+                yield view(index, poses[index])
 
-    scores = score_static_views(mapper, views(), sequence.intrinsics,
-                                out_dir=out_dir / "renders" if cfg.save_figures else None,
-                                save_every=max(1, len(state.keyframe_indices) // 4))
+    def held_out_views():
+        times = sequence.timestamps()
+        for index in held_out_indices(state.frames_done, state.keyframe_indices, HELD_OUT_VIEWS):
+            nearest = int(np.argmin(np.abs(est_times - times[index]))) if len(est_times) else -1
+            if nearest >= 0 and abs(est_times[nearest] - times[index]) < 1e-3:  # a frame without an estimate
+                yield view(index, trajectory.poses[nearest])                   # has nothing to render from
+
+    renders = out_dir / "renders" if cfg.save_figures else None
+    scores = score_static_views(mapper, keyframe_views(), sequence.intrinsics, out_dir=renders,
+                                save_every=max(1, len(state.keyframe_indices) // 4), mask_label=mask_label)
     if scores.per_view:
         out["psnr_static"], out["ssim_static"] = scores.psnr_static, scores.ssim_static
+    held = score_static_views(mapper, held_out_views(), sequence.intrinsics, out_dir=renders,
+                              save_every=max(1, HELD_OUT_VIEWS // 4), prefix="heldout", mask_label=mask_label)
+    if held.per_view:
+        out["psnr_static_heldout"], out["ssim_static_heldout"] = held.psnr_static, held.ssim_static
+        out["heldout_views"] = len(held.per_view)
     out["psnr_static_on"] = "ground-truth static pixels" if mask_for else "all pixels"
     return out
 

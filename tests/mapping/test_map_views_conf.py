@@ -12,7 +12,7 @@ import map_scene_helpers as scene
 from dy3dgs import registry
 from dy3dgs.errors import ConfigError
 from dy3dgs.mapping.mapper import Mapper, MappingSettings
-from dy3dgs.mapping.views import StaticView, score_static_views
+from dy3dgs.mapping.views import HEADER_PX, StaticView, held_out_indices, mask_overlay, save_view, score_static_views
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -56,7 +56,7 @@ def test_static_views_are_scored_on_static_pixels_and_saved(tmp_path):
     scores = score_static_views(mapper, views, K, out_dir=tmp_path)
     assert len(scores.per_view) == 2 and 15 < scores.psnr_static < 60 and 0 < scores.ssim_static <= 1
     saved = cv2.imread(str(tmp_path / "kf_000000.png"))
-    assert saved.shape == (K.height, 3 * K.width, 3)
+    assert saved.shape == (HEADER_PX + K.height, 3 * K.width, 3)  # labelled render | input | mask over input
     # scoring the moving object's pixels too makes it worse: the map does not contain it
     with_object = score_static_views(mapper, [StaticView(v.index, v.T_wc, v.rgb, np.ones_like(v.static))
                                               for v in views], K)
@@ -72,3 +72,26 @@ def test_every_mapping_preset_composes_into_valid_settings():
         settings = OmegaConf.to_container(cfg.mapping, resolve=True)
         settings.pop("enabled")
         MappingSettings(**settings)
+
+
+def test_held_out_views_are_non_keyframes_spread_over_the_run():
+    picks = held_out_indices(100, range(0, 100, 10), 9)
+    assert len(picks) == 9 and not set(picks) & set(range(0, 100, 10)) and 0 not in picks
+    assert picks[0] < 15 and picks[-1] > 85  # spread, not the first nine
+    assert held_out_indices(5, [0, 2], 10) == [1, 3, 4]
+    assert held_out_indices(5, range(5), 3) == []
+
+
+def test_mask_overlay_tints_the_mask_outlines_it_and_leaves_the_rest(tmp_path):
+    image = np.full((60, 80, 3), 100, np.uint8)
+    mask = np.zeros((60, 80), bool)
+    mask[20:40, 30:50] = True
+    out = mask_overlay(image, mask)
+    inside = out[30, 40].astype(int)
+    assert inside[0] > 150 and inside[1] < 100  # red tint
+    assert (out[5, 5] == 100).all()  # untouched away from the mask
+    assert tuple(out[20, 40]) == (255, 230, 0)  # the outline on the mask's rim
+    path = save_view(tmp_path / "v.png", image, image, ~mask, labels=("render", "input", "mask"))
+    saved = cv2.imread(str(path))[..., ::-1]
+    assert saved.shape == (HEADER_PX + 60, 240, 3)
+    assert saved[:HEADER_PX].max() == 255 and (saved[:HEADER_PX] < 40).mean() > 0.5  # white text on dark strip
