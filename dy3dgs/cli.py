@@ -4,6 +4,7 @@
     dy3dgs download tum_fr3_walking_xyz ...       fetch, verify and unpack sequences into the data root
     dy3dgs synth balloon --layout bonn --out DIR --name rgbd_bonn_balloon2   a synthetic stand-in
     dy3dgs synth walking --out DIR --set camera_faults=false                   ... through an ideal camera
+    dy3dgs train depth --seed 0                   train the compact depth network (dy3dgs/depth/network/)
 """
 
 from __future__ import annotations
@@ -103,6 +104,21 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from dy3dgs.depth.network.train import TrainConfig, train
+
+    cfg = TrainConfig(seed=args.seed, threads=args.threads)
+    command = f"dy3dgs train depth --seed {args.seed} --threads {args.threads}"
+    if args.epochs is not None:
+        cfg.epochs = args.epochs
+        command += f" --epochs {args.epochs}"
+    if args.out:
+        cfg.out_dir = args.out
+    train(cfg, command=command)
+    print(Path(cfg.out_dir) / "depth_net.pt")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="dy3dgs", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -122,6 +138,13 @@ def main(argv: list[str] | None = None) -> int:
                     help="a generator knob (SceneConfig field), repeatable: --set camera_faults=false "
                          "(the ideal camera) --set jpeg_quality=0 --set people=1")
     sy.set_defaults(func=_cmd_synth)
+    tr = sub.add_parser("train", help="train a network of the project (depth: the compact depth network)")
+    tr.add_argument("network", choices=("depth",))
+    tr.add_argument("--seed", type=int, default=0, help="torch, shuffling and augmentation seed")
+    tr.add_argument("--epochs", type=int, default=None, help="default: TrainConfig.epochs")
+    tr.add_argument("--threads", type=int, default=1, help="torch threads (1: fastest on a loaded 2-core machine; reproducible per count)")
+    tr.add_argument("--out", help="folder for depth_net.pt and history.json (default: the package's weights/)")
+    tr.set_defaults(func=_cmd_train)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

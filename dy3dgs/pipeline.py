@@ -389,6 +389,8 @@ def _write_outputs(cfg, out_dir: Path, run_id: str, variant, label, sequence, tr
         **_trajectory_metrics(ground_truth.trajectory, est, state.keyframe_timestamps, monocular),
         **_ground_truth_free_metrics(ground_truth.trajectory, est, tracker),
         **mask_scores.summary(),
+        # a network depth source reports how well its aligned depth agrees with the map (map_aligned.py)
+        **(tracker.depth.run_metrics() if hasattr(tracker.depth, "run_metrics") else {}),
         "ground_truth_note": ground_truth.note,
     }
     if mapper is not None and mapping_summary is not None:

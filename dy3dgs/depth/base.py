@@ -3,7 +3,7 @@
 A `DepthSource` turns a `Frame` (plus what the tracker knows so far, a `DepthContext`) into an HxW float32 depth
 map in metres at the frame's resolution, 0 = unknown, or None when it has nothing yet (e.g. a map-based source
 before the map exists). Sources: the sensor's own depth (`sensor`, needs an RGB-D stream), a monocular network
-aligned to the map's scale (`depth_anything_v2`), the map's rendered depth (`map`).
+aligned to the map's scale (`depth_anything_v2`, or `learned`: the compact network trained here), the map's rendered depth (`map`).
 """
 
 from __future__ import annotations

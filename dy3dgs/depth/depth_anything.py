@@ -1,7 +1,7 @@
 """Depth Anything V2 (Yang et al. 2024) through `transformers`, aligned per frame to the map's scale (S_n).
 
 The relative models predict affine-invariant inverse depth (disparity). Each frame's prediction is mapped to
-metres by a robust scale+shift fit (`scale_align.fit_scale_shift`) against the system's own reconstruction
+metres by a robust scale+shift fit (`map_aligned.MapAlignedDepth`, shared with `depth=learned`) against the system's own reconstruction
 rendered at the frame's pose guess (`DepthContext.reference_depth()`); when no usable reference is available
 (no map yet, too few pixels, a degenerate fit) the last frame's fit is reused, because consecutive frames see
 nearly the same scene and the network's affine ambiguity drifts slowly. Before any fit exists the first frames
@@ -22,12 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from dy3dgs.depth.base import DepthContext, DepthSource
-from dy3dgs.depth.scale_align import ScaleShift, fit_scale_shift
+from dy3dgs.depth.map_aligned import MapAlignedDepth
 from dy3dgs.errors import ConfigError
 from dy3dgs.flow.torch_device import torch_device
 from dy3dgs.registry import register
-from dy3dgs.types import Frame
 
 IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
 IMAGENET_STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
@@ -73,7 +71,7 @@ def network_input_size(height: int, width: int, shorter_side: int, multiple: int
 
 
 @register("depth", "depth_anything_v2")
-class DepthAnythingV2(DepthSource):
+class DepthAnythingV2(MapAlignedDepth):
     """Depth Anything V2 (transformers), relative disparity aligned per frame to the map's depth.
 
     model: local folder or hub id (e.g. depth-anything/Depth-Anything-V2-Small-hf); loaded offline when the hub
@@ -93,20 +91,13 @@ class DepthAnythingV2(DepthSource):
                  min_reference_pixels: int = 500, bootstrap_median_depth_m: float | None = 1.0) -> None:
         if input_size < 14:
             raise ConfigError(f"depth.input_size={input_size} is below one ViT patch (14 px)")
-        if bootstrap_median_depth_m is not None and bootstrap_median_depth_m <= 0:
-            raise ConfigError(f"depth.bootstrap_median_depth_m={bootstrap_median_depth_m} must be positive or null")
         self.device = torch_device(device)
         self.net = load_depth_model(model).to(self.device)
         config = self.net.config
         self.patch = int(getattr(config, "patch_size", 14))
-        self.metric = getattr(config, "depth_estimation_type", "relative") == "metric"
+        metric = getattr(config, "depth_estimation_type", "relative") == "metric"
+        super().__init__(fit_shift, max_depth_m, min_reference_pixels, bootstrap_median_depth_m, metric)
         self.input_size = input_size
-        self.fit_shift = fit_shift and not self.metric
-        self.max_depth_m = max_depth_m
-        self.min_reference_pixels = min_reference_pixels
-        self.bootstrap_median_depth_m = bootstrap_median_depth_m
-        self.last_fit: ScaleShift | None = None
-        self.fits = 0  # frames aligned by a fresh fit (the rest reused the last one)
 
     def predict(self, rgb: np.ndarray) -> np.ndarray:
         """HxWx3 uint8 -> HxW float32 raw network output at the frame's resolution (disparity-like, relative,
@@ -123,34 +114,3 @@ class DepthAnythingV2(DepthSource):
             out = self.net(pixel_values=pixels).predicted_depth
         out = out.reshape(out.shape[-2], out.shape[-1]).float().cpu().numpy()
         return cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
-
-    def align(self, raw: np.ndarray, reference: np.ndarray | None) -> np.ndarray | None:
-        """Raw prediction + optional reference depth (HxW metres, 0 = unknown) -> HxW float32 metres or None."""
-        space = "depth" if self.metric else "disparity"
-        if reference is not None:
-            fit = fit_scale_shift(raw, reference, space=space, with_shift=self.fit_shift,
-                                  min_pixels=self.min_reference_pixels)
-            if fit is not None:
-                self.last_fit = fit
-                self.fits += 1
-        if self.last_fit is not None:
-            return self.last_fit.apply(raw, self.max_depth_m)
-        if self.metric:
-            return ScaleShift(1.0, 0.0, "depth", 0, 0.0).apply(raw, self.max_depth_m)
-        if self.bootstrap_median_depth_m is None:
-            return None
-        positive = raw[np.isfinite(raw) & (raw > 0)]
-        if positive.size == 0:
-            return None
-        # disparity = s * raw with median depth = bootstrap  =>  s = 1 / (bootstrap * median(raw))
-        gauge = ScaleShift(1.0 / (self.bootstrap_median_depth_m * float(np.median(positive))), 0.0, "disparity", 0, 0.0)
-        return gauge.apply(raw, self.max_depth_m)
-
-    def __call__(self, frame: Frame, context: DepthContext) -> np.ndarray | None:
-        raw = self.predict(frame.rgb)
-        reference = context.reference_depth()
-        if reference is not None and reference.shape != raw.shape:
-            import cv2
-
-            reference = cv2.resize(reference, (raw.shape[1], raw.shape[0]), interpolation=cv2.INTER_NEAREST)
-        return self.align(raw, reference)
