@@ -35,5 +35,10 @@ occlusion_tolerance: 0.1      # a Gaussian farther than the keyframe depth by th
 nan_lr_factor: 0.5            # learning rates are multiplied by this after each non-finite recovery
 final_iterations: 0           # extra steps over all keyframes at finish() (not counted in mapping_ms_per_kf)
 coalesce_backlog: true        # concurrent: keyframes queued behind newer ones are kept as views, not seeded/optimised
+train_crop: null              # [width, height] random crop of a view rendered per step (null: the whole view):
+                              # full-resolution detail at a crop's cost
+error_weighted_views: false   # pick window / past views with probability ~ their last loss (steps go where the error is)
+exposure_compensation: false  # per-keyframe affine colour (gain, bias per channel) applied to the render in the loss
+lr_exposure: 0.01             # Adam learning rate of those gains (log) and biases
 torch_threads: 1              # torch.set_num_threads for the process (null: leave it); 1 leaves a core to tracking
 seed: 0                       # random view picks and splits, added to the run's seed (seed + repeat)

@@ -114,6 +114,10 @@ class MappingSettings:
     nan_lr_factor: float = 0.5  # learning rates times this after each non-finite recovery
     final_iterations: int = 0  # extra steps over all keyframes at finish()
     coalesce_backlog: bool = True  # concurrent: keyframes queued behind newer ones only become views
+    train_crop: tuple | list | None = None  # [width, height] random crop rendered per step (None: whole view)
+    error_weighted_views: bool = False  # pick window / past views with probability ~ their last loss
+    exposure_compensation: bool = False  # per-keyframe affine colour (gain, bias per channel) in the loss
+    lr_exposure: float = 0.01  # Adam learning rate of the per-keyframe gains (log) and biases
     torch_threads: int | None = 1  # torch.set_num_threads for the process (None: leave it)
     seed: int = 0  # random view picks and splits
 
@@ -123,6 +127,9 @@ class MappingSettings:
                               ">= 0")
         if self.resolution is not None and (len(self.resolution) != 2 or min(self.resolution) < 8):
             raise ConfigError(f"mapping.resolution={list(self.resolution)} must be [width, height] in pixels, "
+                              "or null")
+        if self.train_crop is not None and (len(self.train_crop) != 2 or min(self.train_crop) < 8):
+            raise ConfigError(f"mapping.train_crop={list(self.train_crop)} must be [width, height] in pixels, "
                               "or null")
         if self.seed_stride < 1 or self.seed_size <= 0:
             raise ConfigError(f"mapping.seed_stride={self.seed_stride} must be >= 1 and mapping.seed_size="
@@ -162,6 +169,13 @@ class Mapper:
         self._generator = torch.Generator().manual_seed(cfg.seed)
         self._rng = np.random.default_rng(cfg.seed)
         self._views: list[_MappingView] = []
+        # last photometric loss of each view (index into _views), for error-weighted view picks; new views start
+        # high so they are visited first
+        self._view_loss: list[float] = []
+        # per-keyframe exposure (log-gain, bias) per channel, (2,3) each, optimised beside the map; the first
+        # keyframe's stays the identity, so the map's colours keep that keyframe's exposure as their reference
+        self._exposure: list[torch.Tensor] = []
+        self._exposure_optimizer: torch.optim.Adam | None = None
         self._kf_ms: list[float] = []
         self.optimised_keyframes = 0
         self.nan_recoveries = 0
@@ -288,6 +302,8 @@ class Mapper:
         with self._state_lock:
             view = self._mapping_view(kf)
             self._views.append(view)
+            self._view_loss.append(max(self._view_loss, default=1.0))
+            self._add_exposure()
             if optimise or not len(self.gaussians):
                 self._seed(view)
             if optimise:
@@ -359,29 +375,83 @@ class Mapper:
         newest, rest = window[-1], window[:-1]
         count = len(window) if self.cfg.views_per_iteration <= 0 else min(self.cfg.views_per_iteration, len(window))
         if count == 1 and rest and step % 2 == 1:
-            chosen = [rest[int(self._rng.integers(len(rest)))]]
+            chosen = list(self._choose(rest, 1))
         else:
-            chosen = [newest] + list(self._rng.choice(rest, size=count - 1, replace=False))
+            chosen = [newest] + list(self._choose(rest, count - 1))
         older = window[0]
         if self.cfg.past_views > 0 and older > 0:
-            chosen += list(self._rng.choice(older, size=min(self.cfg.past_views, older), replace=False))
+            chosen += list(self._choose(list(range(older)), min(self.cfg.past_views, older)))
         return [int(i) for i in chosen]
+
+    def _choose(self, candidates: list[int], count: int) -> list[int]:
+        """`count` distinct views of `candidates`: uniformly, or (error_weighted_views) with probability
+        proportional to each view's last loss, so steps go where the map is worst."""
+        if count <= 0 or not candidates:
+            return []
+        p = None
+        if self.cfg.error_weighted_views:
+            weights = np.array([self._view_loss[i] for i in candidates], dtype=np.float64)
+            if np.all(np.isfinite(weights)) and weights.sum() > 0:
+                p = weights / weights.sum()
+        return list(self._rng.choice(candidates, size=count, replace=False, p=p))
+
+    def _add_exposure(self) -> None:
+        """A new keyframe's exposure parameters (identity), and a fresh optimiser over all of them (Adam state
+        of the old ones is kept)."""
+        if not self.cfg.exposure_compensation:
+            return
+        self._exposure.append(torch.zeros(2, 3, requires_grad=len(self._exposure) > 0))
+        trainable = [e for e in self._exposure if e.requires_grad]
+        old = self._exposure_optimizer.state if self._exposure_optimizer is not None else {}
+        if trainable:
+            self._exposure_optimizer = torch.optim.Adam(trainable, lr=self.cfg.lr_exposure)
+            for e in trainable:
+                if e in old:
+                    self._exposure_optimizer.state[e] = old[e]
+
+    def _exposed(self, rgb: torch.Tensor, view_number: int) -> torch.Tensor:
+        """(H,W,3) render -> as keyframe `view_number`'s camera exposed it: rgb * exp(log_gain) + bias."""
+        if not self.cfg.exposure_compensation:
+            return rgb
+        e = self._exposure[view_number]
+        return rgb * torch.exp(e[0]) + e[1]
+
+    def _crop_for(self, view: _MappingView) -> tuple[int, int, int, int]:
+        """(x0, y0, width, height) of this step's training crop of a view (the whole view without train_crop)."""
+        W, H = self.map_intrinsics.width, self.map_intrinsics.height
+        if self.cfg.train_crop is None:
+            return 0, 0, W, H
+        cw, ch = min(int(self.cfg.train_crop[0]), W), min(int(self.cfg.train_crop[1]), H)
+        return int(self._rng.integers(W - cw + 1)), int(self._rng.integers(H - ch + 1)), cw, ch
 
     def _optimise(self, iterations: int, window: list[int]) -> None:
         if len(self.gaussians) == 0 or iterations == 0:
             return
         good = self.gaussians.snapshot()
         for step in range(iterations):
-            views = [self._views[i] for i in self._pick_views(window, step)]
+            picks = self._pick_views(window, step)
+            views = [self._views[i] for i in picks]
+            # Every view of a step is rendered at one crop size (the rasterizer takes one image size); a crop
+            # is the same camera with its principal point moved, so its pixels are the full view's pixels.
+            crops = [self._crop_for(v) for v in views]
+            width, height = crops[0][2], crops[0][3]
+            Ks = []
+            for v, (x0, y0, _, _) in zip(views, crops):
+                K = v.K.clone()
+                K[0, 2] -= x0
+                K[1, 2] -= y0
+                Ks.append(K)
             g = self.gaussians.activated()
             colors, alphas, _ = self.renderer.rasterize(
                 g["means"], g["quats"], g["scales"], g["opacities"], g["colors"],
-                torch.stack([v.viewmat for v in views]), torch.stack([v.K for v in views]),
-                self.map_intrinsics.width, self.map_intrinsics.height, render_mode="RGB+D")
+                torch.stack([v.viewmat for v in views]), torch.stack(Ks), width, height, render_mode="RGB+D")
             total = 0.0
-            for c, view in enumerate(views):
-                loss, _ = self.loss(colors[c, ..., :3], colors[c, ..., 3], alphas[c, ..., 0], view.rgb,
-                                    view.depth, view.dynamic)
+            for c, (number, view, (x0, y0, _, _)) in enumerate(zip(picks, views, crops)):
+                rows, cols = slice(y0, y0 + height), slice(x0, x0 + width)
+                loss, _ = self.loss(self._exposed(colors[c, ..., :3], number), colors[c, ..., 3],
+                                    alphas[c, ..., 0], view.rgb[rows, cols], view.depth[rows, cols],
+                                    view.dynamic[rows, cols])
+                self._view_loss[number] = float(loss.detach())
                 total = total + loss
             total = total / len(views)
             if not bool(torch.isfinite(total)):
@@ -391,13 +461,26 @@ class Mapper:
             grads_ok = self.gaussians.all_finite(grads=True)
             if not grads_ok:
                 self.gaussians.optimizer.zero_grad(set_to_none=True)
+                self._zero_exposure_grads()
                 good = self._recover(good, "gradient")
                 continue
             self.gaussians.step()
+            self._step_exposure()
             if not self.gaussians.all_finite():
                 good = self._recover(good, "parameter")
                 continue
             self.loss_history.append(float(total.detach()))
+
+    def _step_exposure(self) -> None:
+        if self._exposure_optimizer is None:
+            return
+        if all(e.grad is None or bool(torch.isfinite(e.grad).all()) for e in self._exposure):
+            self._exposure_optimizer.step()
+        self._zero_exposure_grads()
+
+    def _zero_exposure_grads(self) -> None:
+        if self._exposure_optimizer is not None:
+            self._exposure_optimizer.zero_grad(set_to_none=True)
 
     def _recover(self, good: dict, what: str) -> dict:
         self.nan_recoveries += 1

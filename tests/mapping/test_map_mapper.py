@@ -232,3 +232,25 @@ def test_the_paper_loss_leaves_no_ghost_of_the_moving_square_where_uniform_does(
             views.append(psnr(render, truth, ~dynamic))
         scores[loss] = float(np.mean(views))
     assert scores["paper"] > scores["uniform"] + 2.0, scores  # the issue's target: at least 2 dB
+
+
+def test_exposure_compensation_absorbs_a_keyframe_brightness_change(renderer):
+    """Keyframe 2 seen 30 % brighter (an exposure step): its learnt gain goes up; keyframe 0's stays the identity."""
+    mapper = _mapper(renderer, iterations=30, exposure_compensation=True, lr_exposure=0.02)
+    for kf in scene.keyframes(3):
+        if kf.index == 2:
+            kf.rgb = np.clip(kf.rgb.astype(np.float32) * 1.3, 0, 255).astype(np.uint8)
+        mapper.add_keyframe(kf)
+    mapper.finish()
+    gains = [float(torch.exp(e[0].detach()).mean()) for e in mapper._exposure]
+    assert gains[0] == 1.0 and not mapper._exposure[0].requires_grad
+    assert gains[2] > 1.05 and gains[2] > gains[1]
+
+
+def test_training_crops_and_error_weighted_views_still_fit_the_scene(renderer):
+    mapper = _mapper(renderer, iterations=16, train_crop=[16, 12], error_weighted_views=True)
+    _run(mapper, count=3)
+    kf = scene.keyframes(3)[-1]
+    rgb, _, _ = mapper.render(kf.T_wc, scene.intrinsics())
+    assert np.abs(rgb.astype(float) - kf.rgb).mean() < 20  # 0..255 scale: the textured wall is reproduced
+    assert all(np.isfinite(mapper._view_loss)) and len(mapper._view_loss) == 3
