@@ -131,6 +131,8 @@ def build_components(cfg: DictConfig):
             f"depth={cfg.depth.name} needs sensor depth but {sequence_label(cfg)} has none; "
             "use depth=map or depth=depth_anything_v2"
         )
+    if hasattr(mask, "attach_depth_source"):
+        mask.attach_depth_source(depth)  # a network depth's map reference for the depth cue (masks/depth_mask.py)
     return sequence, flow, depth, mask, pose
 
 

@@ -7,6 +7,10 @@ degenerate fit) the last frame's fit is reused, since consecutive frames see nea
 network's affine ambiguity drifts slowly. Before any fit the first frames are brought to an arbitrary monocular
 gauge (median depth `bootstrap_median_depth_m`), which is what a monocular system's first map is built from.
 
+The source also remembers the map depth each of its last few outputs was aligned to (`reference_for`): the depth
+mask compares a frame's network depth with the static map's depth there (a mover stands in front of the map's
+points, `dy3dgs.masks.depth_mask`), and the tracker hands the mask only the depth itself.
+
 `MapAgreement` keeps, for every fresh fit, how well the aligned depth agrees with the map on the map's own pixels
 (static points: the tracker keeps dynamic tracks out of its map): the median relative error and the share within
 10 %. `run_metrics()` reports them in the run's metrics (`depth_map_*`).
@@ -23,6 +27,9 @@ from dy3dgs.depth.base import DepthContext, DepthSource
 from dy3dgs.depth.scale_align import ScaleShift, fit_scale_shift
 from dy3dgs.errors import ConfigError
 from dy3dgs.types import Frame
+
+# How many outputs `reference_for` remembers: the mask asks for the previous frame's, one or two calls back.
+RECENT_OUTPUTS = 3
 
 
 @dataclass
@@ -64,6 +71,7 @@ class MapAlignedDepth(DepthSource):
         self.fits = 0  # frames aligned by a fresh fit (the rest reused the last one)
         self.frames = 0
         self.agreement = MapAgreement()
+        self._recent: list[tuple[np.ndarray, np.ndarray]] = []  # (aligned output, its map reference), newest last
 
     def predict(self, rgb: np.ndarray) -> np.ndarray:
         """HxWx3 uint8 -> HxW float32 raw output at the frame's resolution (relative disparity or metres)."""
@@ -84,6 +92,8 @@ class MapAlignedDepth(DepthSource):
             aligned = self.last_fit.apply(raw, self.max_depth_m)
             if fresh:
                 self.agreement.add(aligned, reference)
+            if reference is not None:
+                self._recent = (self._recent + [(aligned, reference)])[-RECENT_OUTPUTS:]
             return aligned
         if self.metric:
             return ScaleShift(1.0, 0.0, "depth", 0, 0.0).apply(raw, self.max_depth_m)
@@ -102,6 +112,16 @@ class MapAlignedDepth(DepthSource):
         if reference is not None and reference.shape != raw.shape:
             reference = cv2.resize(reference, (raw.shape[1], raw.shape[0]), interpolation=cv2.INTER_NEAREST)
         return self.align(raw, reference)
+
+    def reference_for(self, depth: np.ndarray) -> np.ndarray | None:
+        """The map depth (HxW metres, 0 = unknown) that `depth`, one of this source's last outputs, was aligned
+        to; None when `depth` is not one of them (e.g. the tracker fell back to the map's own depth). Matched by
+        value, since the tracker may copy the array; a cheap strided check rules out most entries first."""
+        for aligned, reference in reversed(self._recent):
+            if aligned.shape == depth.shape and np.array_equal(aligned[::17, ::13], depth[::17, ::13]) \
+                    and np.array_equal(aligned, depth):
+                return reference
+        return None
 
     def run_metrics(self) -> dict[str, float | int | None]:
         """What the run's metrics report of the alignment: frames, fresh fits, and the agreement with the map on

@@ -189,6 +189,10 @@ class FusedMask(MaskStrategy):
         self.seed = int(seed)
         self._rng = np.random.default_rng(self.seed)
 
+    def attach_depth_source(self, source) -> None:
+        """Hand the depth cue a network depth source (`DepthMask.attach_depth_source`)."""
+        self.depth_cue.attach_depth_source(source)
+
     def choose_k(self, features: np.ndarray) -> int:
         """Number of K-means objects: `objects` when configured, else the k in 2..max_objects with the best
         silhouette on a 200-pixel subsample, or 1 when none reaches 0.5 (one coherent moving region)."""

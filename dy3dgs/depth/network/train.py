@@ -47,7 +47,7 @@ class TrainConfig:
     widths: tuple[int, ...] = DepthNetConfig.widths
     width: int = DepthNetConfig.input_width
     height: int = DepthNetConfig.input_height
-    epochs: int = 15
+    epochs: int = 30
     batch_size: int = 32
     lr: float = 3e-3
     weight_decay: float = 1e-4
