@@ -1,12 +1,13 @@
-# Gaussian map optimisation (dy3dgs/mapping/mapper.py). Defaults sized for <= 500 ms per keyframe on 2 CPU cores.
+# Gaussian map optimisation (dy3dgs/mapping/mapper.py). Defaults tuned on generator seeds 10 and 11 (issue 13,
+# results/mapping/README.md): the tracking resolution, error-weighted views and one older view per step.
 enabled: true                 # false: tracking only, no map (depth=map then has nothing to read)
 concurrent: true              # run the mapper in its own worker thread beside tracking (false: inline, deterministic)
 iterations: 12                # Adam steps per new keyframe
 window: 4                     # latest keyframes optimised together
 views_per_iteration: 1        # keyframes rendered per step: newest + random others of the window (0 = all);
                               # 1: the newest on even steps, another window keyframe on odd ones
-past_views: 0                 # random keyframes older than the window added per step, so the map does not forget
-resolution: [160, 120]        # mapping resolution [width, height] (null = the frames' own)
+past_views: 1                 # random keyframes older than the window added per step, so the map does not forget
+resolution: [320, 240]        # mapping resolution [width, height] (null = the frames' own)
 seed_stride: 2                # new Gaussians on every n-th pixel (per axis) of unexplained static pixels
 seed_size: 0.5                # sigma of a new Gaussian, in units of the seed spacing at its depth
 seed_alpha_threshold: 0.5     # a pixel is unexplained where the rendered alpha is below this
@@ -25,7 +26,7 @@ lr_colors: 0.05               # colour logits
 densify_grad_threshold: 0.0008  # clone/split Gaussians whose mean position gradient exceeds this ...
 densify_max_fraction: 0.05    # ... the hottest first, growing the map by at most this share per keyframe
 densify_split_ratio: 0.02     # split (not clone) when the largest axis exceeds this times the median scene depth
-max_gaussians: 30000          # hard cap on the map size
+max_gaussians: 50000          # hard cap on the map size
 prune_min_opacity: 0.02       # prune Gaussians more transparent than this
 prune_scale_ratio: 0.3        # prune Gaussians larger than this times the median scene depth
 prune_dynamic_ratio: 0.6      # prune Gaussians seen on dynamic pixels (or floating in front of the static surface)
@@ -37,7 +38,7 @@ final_iterations: 0           # extra steps over all keyframes at finish() (not 
 coalesce_backlog: true        # concurrent: keyframes queued behind newer ones are kept as views, not seeded/optimised
 train_crop: null              # [width, height] random crop of a view rendered per step (null: the whole view):
                               # full-resolution detail at a crop's cost
-error_weighted_views: false   # pick window / past views with probability ~ their last loss (steps go where the error is)
+error_weighted_views: true    # pick window / past views with probability ~ their last loss (steps go where the error is)
 exposure_compensation: false  # per-keyframe affine colour (gain, bias per channel) applied to the render in the loss
 lr_exposure: 0.01             # Adam learning rate of those gains (log) and biases
 torch_threads: 1              # torch.set_num_threads for the process (null: leave it); 1 leaves a core to tracking

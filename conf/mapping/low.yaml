@@ -1,11 +1,11 @@
-# The former default (until issue 13): 160x120 mapping, cheap and blurry (about 3 dB below `default` on held-out
-# static pixels of the generated scenes; results/mapping/README.md). For slow machines and speed comparisons
-# (benchmarks/bench_mapping.py times it beside the default). Use: mapping=low.
+# The former default (until issue 13): 160x120 mapping, window views only, cheap and blurry (mapper alone on
+# generated walking, seed 10: 22.7 dB held-out static PSNR against 26.5 dB for `default`; results/mapping/).
+# For slow machines and speed comparisons (benchmarks/bench_mapping.py times it beside the default). Use: mapping=low.
 defaults:
   - default
   - _self_
 
 resolution: [160, 120]
-seed_stride: 2
-seed_size: 0.5
-iterations: 12
+past_views: 0
+error_weighted_views: false
+max_gaussians: 30000

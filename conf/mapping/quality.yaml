@@ -1,8 +1,8 @@
-# Sharper maps at about 2x the mapping time of `default` (measured on synthetic walking: +1.4 dB static PSNR,
-# about 600 ms per keyframe on the 2-core CPU; see results/mapping/README.md). Use: mapping=quality.
+# Sharper maps at about 1.7x the mapping time of `default`: more Adam steps per keyframe (measured with the mapper
+# alone on generated walking, seed 10: +0.5 dB held-out static PSNR at 320x240 for 20 instead of 12 steps without
+# the error-weighted views; results/mapping/README.md). Use: mapping=quality.
 defaults:
   - default
   - _self_
 
-resolution: [240, 180]        # mapping resolution [width, height]
-seed_size: 0.6                # sigma of a new Gaussian, in units of the seed spacing at its depth
+iterations: 20                # Adam steps per new keyframe

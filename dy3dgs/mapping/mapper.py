@@ -86,8 +86,8 @@ class MappingSettings:
     iterations: int = 12  # Adam steps per new keyframe
     window: int = 4  # latest keyframes optimised together
     views_per_iteration: int = 1  # views per step: newest + random others of the window (0 = all; 1: alternate)
-    past_views: int = 0  # random keyframes older than the window added per step
-    resolution: tuple | list | None = (160, 120)  # mapping [width, height]; None = the frames' own
+    past_views: int = 1  # random keyframes older than the window added per step
+    resolution: tuple | list | None = (320, 240)  # mapping [width, height]; None = the frames' own
     seed_stride: int = 2  # new Gaussians on every n-th pixel (per axis) of unexplained static pixels
     seed_size: float = 0.5  # sigma of a new Gaussian in units of the seed spacing at its depth
     seed_alpha_threshold: float = 0.5  # unexplained: rendered alpha below this ...
@@ -105,7 +105,7 @@ class MappingSettings:
     densify_grad_threshold: float = 8e-4  # clone/split above this mean position-gradient norm ...
     densify_max_fraction: float = 0.05  # ... growing the map by at most this share per keyframe
     densify_split_ratio: float = 0.02  # split (not clone) above this times the median scene depth
-    max_gaussians: int = 30000  # hard cap on the map size
+    max_gaussians: int = 50000  # hard cap on the map size
     prune_min_opacity: float = 0.02  # prune more transparent Gaussians
     prune_scale_ratio: float = 0.3  # prune Gaussians larger than this times the median scene depth
     prune_dynamic_ratio: float = 0.6  # prune when seen on dynamic pixels / floating in this share of views ...
@@ -115,7 +115,7 @@ class MappingSettings:
     final_iterations: int = 0  # extra steps over all keyframes at finish()
     coalesce_backlog: bool = True  # concurrent: keyframes queued behind newer ones only become views
     train_crop: tuple | list | None = None  # [width, height] random crop rendered per step (None: whole view)
-    error_weighted_views: bool = False  # pick window / past views with probability ~ their last loss
+    error_weighted_views: bool = True  # pick window / past views with probability ~ their last loss
     exposure_compensation: bool = False  # per-keyframe affine colour (gain, bias per channel) in the loss
     lr_exposure: float = 0.01  # Adam learning rate of the per-keyframe gains (log) and biases
     torch_threads: int | None = 1  # torch.set_num_threads for the process (None: leave it)
