@@ -11,7 +11,8 @@ resolution: [320, 240]        # mapping resolution [width, height] (null = the f
 seed_stride: 2                # new Gaussians on every n-th pixel (per axis) of unexplained static pixels
 seed_size: 0.5                # sigma of a new Gaussian, in units of the seed spacing at its depth
 seed_alpha_threshold: 0.5     # a pixel is unexplained where the rendered alpha is below this
-seed_depth_margin: 0.1        # ... or where the keyframe surface is this much (relative) in front of the map's
+seed_depth_margin: 0.3        # ... or where the keyframe surface is this much (relative) in front of the map's
+                              # (0.3: monocular depth is 10-30 % off; a smaller margin re-seeds over the map)
 dynamic_aware: null           # seed static pixels only and prune Gaussians on moving objects (null: as the loss
                               # says; loss=uniform is mask-blind, so it maps moving objects too: the no-mask ablation)
 mask_dilate_px: 1             # grow the keyframe's dynamic mask by this many mapping pixels (estimated masks miss rims)

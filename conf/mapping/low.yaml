@@ -9,3 +9,4 @@ resolution: [160, 120]
 past_views: 0
 error_weighted_views: false
 max_gaussians: 30000
+seed_depth_margin: 0.1

@@ -91,7 +91,7 @@ class MappingSettings:
     seed_stride: int = 2  # new Gaussians on every n-th pixel (per axis) of unexplained static pixels
     seed_size: float = 0.5  # sigma of a new Gaussian in units of the seed spacing at its depth
     seed_alpha_threshold: float = 0.5  # unexplained: rendered alpha below this ...
-    seed_depth_margin: float = 0.1  # ... or the keyframe surface this much (relative) in front of the map's
+    seed_depth_margin: float = 0.3  # ... or the keyframe surface this much (relative) in front of the map's
     dynamic_aware: bool | None = None  # seed static pixels only, prune on moving objects (None: as the loss says)
     mask_dilate_px: int = 1  # grow keyframe dynamic masks by this many mapping pixels
     seed_dynamic: bool = False  # also seed dynamic pixels, flagged born_dynamic and pruned (depth = infinity)

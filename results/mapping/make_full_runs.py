@@ -147,6 +147,9 @@ def main() -> None:
     parser.add_argument("--out", default=str(REPO / "results" / "mapping"))
     parser.add_argument("--name", default="full_runs_tuning")
     parser.add_argument("--no-figures", action="store_true")
+    parser.add_argument("--tracking-only", nargs="*", default=[], metavar="SCENE",
+                        help="also run these scenes with mapping.enabled=false (same seeds) and report the paper "
+                             "run's end-to-end FPS over that run's (mapping keeping up or not)")
     parser.add_argument("extra", nargs="*", help="further bench.py overrides for every run (key=value)")
     args = parser.parse_args()
     work, out = Path(args.work), Path(args.out)
@@ -174,11 +177,26 @@ def main() -> None:
                 gains[f"{scene}_s{seed}"] = {
                     "psnr_gain_db_heldout": by["paper"]["psnr_static_heldout"] - by["uniform"]["psnr_static_heldout"],
                     "psnr_gain_db_keyframes": by["paper"]["psnr_static"] - by["uniform"]["psnr_static"]}
+    speed = {}
+    for scene in args.tracking_only:
+        for seed in args.seeds:
+            run_dir = work / f"{scene}_{seed}_tracking_only"
+            cmd = command(scene, seed, "paper", args.frames, run_dir, work / "records",
+                          [*args.extra, "mapping.enabled=false", "save_figures=false"])
+            commands.append(" ".join(["python", *cmd[1:]]))
+            alone = ensure_run(cmd, run_dir)
+            mapped = next(r["metrics"] for r in rows if (r["scene"], r["seed"], r["loss"]) == (scene, seed, "paper"))
+            speed[f"{scene}_s{seed}"] = {
+                "fps_end_to_end_mapping": mapped["fps_end_to_end"], "fps_end_to_end_tracking_only":
+                alone["fps_end_to_end"], "ratio": mapped["fps_end_to_end"] / alone["fps_end_to_end"],
+                "ratio_within_run": mapped["fps_end_to_end"] / mapped["tracking_fps"],
+                "note": "runs one after the other on the shared machine, not at once: the ratio carries the "
+                        "load's drift between them"}
     from dy3dgs.report.records import provenance
 
     record = {"what": "full runs, monocular default (estimated poses and masks), loss=paper vs loss=uniform",
               "frames": args.frames, "extra_overrides": args.extra, "rows": rows, "gains": gains,
-              "figures": figures, "commands": commands, "load_average_1min_at_write": os.getloadavg()[0],
+              "figures": figures, "speed": speed, "commands": commands, "load_average_1min_at_write": os.getloadavg()[0],
               **provenance()}
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{args.name}.json").write_text(json.dumps(record, indent=2) + "\n")
@@ -188,6 +206,10 @@ def main() -> None:
           "frames rendered at their estimated poses.", "", table(rows, commands), "## paper - uniform", ""]
     md += [f"- {k}: held-out {v['psnr_gain_db_heldout']:+.2f} dB, keyframes {v['psnr_gain_db_keyframes']:+.2f} dB"
            for k, v in gains.items()]
+    md += ["", "## End-to-end FPS with mapping against tracking only", ""]
+    md += [f"- {k}: {v['fps_end_to_end_mapping']:.2f} FPS with mapping, {v['fps_end_to_end_tracking_only']:.2f} "
+           f"FPS with mapping.enabled=false: ratio {v['ratio']:.2f} (end-to-end / tracking within the mapped run "
+           f"{v['ratio_within_run']:.2f})" for k, v in speed.items()]
     md += ["", "Figures: " + ", ".join(f"`{v['path']}` (frames {v['frames']})" for v in figures.values()), ""]
     (out / f"{args.name}.md").write_text("\n".join(md))
     print("\n".join(md))

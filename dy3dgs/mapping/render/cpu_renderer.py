@@ -31,11 +31,28 @@ from dy3dgs.mapping.render.torch_renderer import TorchRenderer
 from dy3dgs.registry import register
 
 SOURCE = Path(__file__).resolve().parent / "csrc" / "rasterize.cpp"
-EXTENSION_NAME = "dy3dgs_rasterize"
 # -O3 without -march=native (the build cache may be shared with other CPUs) and without -ffast-math (it changes
 # exp/compare rounding enough to break agreement with the torch reference). -fno-trapping-math changes no result
 # (floating-point exceptions never trap in torch's environment); it lets the blending loops' selects vectorise.
 CFLAGS = ["-O3", "-fopenmp", "-fno-trapping-math"]
+
+
+def isa_flags() -> tuple[str, list[str]]:
+    """(extension-name suffix, compiler flags) for the vector instructions this CPU has, as torch detects them.
+
+    On AVX2 CPUs the blending loops run 8 floats wide instead of SSE2's 4: about 2x faster forward + backward
+    (benchmarks/bench_rasterizer.py, results/mapping/rasterizer_isa.json), with bit-identical results because
+    -ffp-contract=off keeps the compiler from fusing multiply-adds (FMA would round differently). The suffix puts
+    the AVX2 build in its own cache folder, so a cache shared with an older CPU never loads it there.
+    DY3DGS_RASTER_ISA=baseline forces the portable build."""
+    if os.environ.get("DY3DGS_RASTER_ISA", "auto") == "baseline":
+        return "", []
+    if torch.backends.cpu.get_cpu_capability() in ("AVX2", "AVX512"):
+        return "_avx2", ["-mavx2", "-mfma", "-ffp-contract=off"]
+    return "", []
+
+
+EXTENSION_NAME = "dy3dgs_rasterize" + isa_flags()[0]
 MAX_CHANNELS = 4
 # cpp_extension guards a build with a `lock` file and waits for it forever; one left by a build that was killed
 # would hang every later run. No real build takes this long.
@@ -100,7 +117,7 @@ def load_kernel():
             cpp_extension.load(
                 name=EXTENSION_NAME,
                 sources=[str(SOURCE)],
-                extra_cflags=CFLAGS,
+                extra_cflags=CFLAGS + isa_flags()[1],
                 extra_ldflags=["-fopenmp"],
                 build_directory=str(folder),
                 is_python_module=False,
