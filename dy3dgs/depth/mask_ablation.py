@@ -7,7 +7,8 @@ Runs `bench.py` once per (depth, scene, seed, mask), one after the other, with t
 (mapping on, monocular), its records kept apart from the project's (`--records`, default
 outputs/depth_mask_ablation/records); a cell whose metrics.json exists is not run again. Then writes
 `mask_ablation.md` / `mask_ablation.csv` into `--out`: per depth source and mask, per scene and over all, the
-mean and spread over seeds of the mask IoU, the ATE RMSE (cm, Sim(3)-aligned), the lost frames and, for a
+mean and spread over seeds of the mask IoU, the ATE RMSE (cm, Sim(3)-aligned), the lost frames, the static-pixel
+PSNR of the map at held-out frames (the mapping depth loss L_d is supervised by the source's depth) and, for a
 network depth, its agreement with the map on static points (`depth_map_*` metrics, `map_aligned.py`).
 Seeds 100-104 are held out from the depth network's training (seeds 1000-1199) and are not the tracker
 tables' seeds (0-2) nor its tuning seeds (10, 11).
@@ -76,25 +77,28 @@ def summarise(rows: list[dict], depths: list[str], scenes: list[str]) -> tuple[l
                 iou = _mean_std([r["mask_iou"] for r in cell])
                 ate = _mean_std([r["ate_rmse_m"] for r in cell])
                 agree = _mean_std([r.get("depth_map_median_rel_error") for r in cell])
+                psnr = _mean_std([r.get("psnr_static_heldout") for r in cell])
                 table.append({"depth": depth, "mask": mask, "scene": scene, "runs": len(cell),
                               "failed": sum(r["status"] != "ok" for r in cell),
                               "mask_iou_mean": iou[0], "mask_iou_std": iou[1], "ate_cm_mean": None if ate[0] is None
                               else 100 * ate[0], "ate_cm_std": None if ate[1] is None else 100 * ate[1],
                               "lost_frames_mean": float(np.mean([r["lost_frames"] for r in cell])),
-                              "depth_map_median_rel_error": agree[0],
+                              "depth_map_median_rel_error": agree[0], "psnr_static_heldout": psnr[0],
                               "seeds": ";".join(str(r["seed"]) for r in cell)})
     lines = []
     for depth in depths:
         lines += [f"### depth={depth}", "",
-                  "| mask | scene | runs | mask IoU | ATE RMSE (cm) | lost frames | depth vs map (median rel. error) |",
-                  "|---|---|---|---|---|---|---|"]
+                  "| mask | scene | runs | mask IoU | ATE RMSE (cm) | lost frames | static PSNR held-out (dB) "
+                  "| depth vs map (median rel. error) |",
+                  "|---|---|---|---|---|---|---|---|"]
         for t in table:
             if t["depth"] != depth:
                 continue
             agree = "n/a" if t["depth_map_median_rel_error"] is None else f"{t['depth_map_median_rel_error']:.3f}"
+            psnr = "n/a" if t["psnr_static_heldout"] is None else f"{t['psnr_static_heldout']:.2f}"
             lines.append(f"| {t['mask']} | {t['scene']} | {t['runs']} | "
                          f"{_fmt(t['mask_iou_mean'], t['mask_iou_std'])} | "
-                         f"{_fmt(t['ate_cm_mean'], t['ate_cm_std'], digits=2)} | {t['lost_frames_mean']:.1f} | {agree} |")
+                         f"{_fmt(t['ate_cm_mean'], t['ate_cm_std'], digits=2)} | {t['lost_frames_mean']:.1f} | {psnr} | {agree} |")
         lines.append("")
     return table, "\n".join(lines)
 
@@ -108,14 +112,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--frames", type=int, default=150)
     parser.add_argument("--runs", default=str(REPO / "outputs" / "depth_mask_ablation"))
     parser.add_argument("--out", default=str(REPO / "results" / "depth_network"))
+    parser.add_argument("--no-run", action="store_true", help="only summarise the cells already run")
     parser.add_argument("overrides", nargs="*", help="extra bench.py overrides for every run")
     args = parser.parse_args(argv)
     root = Path(args.runs)
     rows = []
-    for depth in args.depth:
+    # seeds outermost: a sweep cut short still has every scene and mask for its first seeds
+    for seed in args.seeds:
         for scene in args.scenes:
-            for seed in args.seeds:
+            for depth in args.depth:
                 for mask in args.masks:
+                    done = (cell_dir(root, depth, scene, seed, mask) / "metrics.json").exists()
+                    if args.no_run and not done:
+                        continue
                     m = run_cell(root, root / "records", depth, scene, seed, mask, args.frames, args.overrides)
                     if m is None:
                         rows.append({"depth": depth, "scene": scene, "seed": seed, "mask": mask, "status": "crashed",
@@ -129,10 +138,12 @@ def main(argv: list[str] | None = None) -> int:
         writer = csv.DictWriter(f, fieldnames=list(table[0]))
         writer.writeheader()
         writer.writerows(table)
-    command = "python -m dy3dgs.depth.mask_ablation " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python -m dy3dgs.depth.mask_ablation " + " ".join(
+        a for a in (argv if argv is not None else sys.argv[1:]) if a != "--no-run")
     header = (f"# Masks with a network depth: IoU and ATE over held-out generator seeds\n\nGenerated by `{command}` "
               f"(dy3dgs/depth/mask_ablation.py); {args.frames} frames per run, monocular, default settings "
-              f"otherwise (mapping on). Means ± standard deviation over the seeds {', '.join(map(str, args.seeds))}.\n\n")
+              f"otherwise (mapping on). Means ± standard deviation over the seeds run of {', '.join(map(str, args.seeds))} "
+              f"(the runs column counts them).\n\n")
     (out / "mask_ablation.md").write_text(header + markdown)
     print(markdown)
     return 0

@@ -32,15 +32,17 @@ from dy3dgs.masks.residuals import depth_consistency
 from dy3dgs.registry import register
 
 
-def depth_segments(depth: np.ndarray, edge_rel: float) -> tuple[int, np.ndarray]:
-    """Cut HxW depth (0 = unknown) at discontinuities larger than `edge_rel` (relative step between neighbours)
+def depth_segments(depth: np.ndarray, edge_rel: float, step_px: int = 1) -> tuple[int, np.ndarray]:
+    """Cut HxW depth (0 = unknown) at discontinuities larger than `edge_rel` (relative step between pixels
+    `step_px` apart: 1 = neighbours, more for a depth that is smooth across edges, as an upsampled network's is)
     -> (number of labels, HxW int32 labels; 0 = edge or unknown)."""
     d = depth.astype(np.float32)
     valid = d > 0
+    s = max(1, int(step_px))
     step_x = np.zeros_like(d)
     step_y = np.zeros_like(d)
-    step_x[:, 1:] = np.abs(np.diff(d, axis=1)) / np.maximum(np.minimum(d[:, 1:], d[:, :-1]), 1e-6)
-    step_y[1:, :] = np.abs(np.diff(d, axis=0)) / np.maximum(np.minimum(d[1:, :], d[:-1, :]), 1e-6)
+    step_x[:, s:] = np.abs(d[:, s:] - d[:, :-s]) / np.maximum(np.minimum(d[:, s:], d[:, :-s]), 1e-6)
+    step_y[s:, :] = np.abs(d[s:, :] - d[:-s, :]) / np.maximum(np.minimum(d[s:, :], d[:-s, :]), 1e-6)
     edge = (step_x > edge_rel) | (step_y > edge_rel)
     edge = cv2.dilate(edge.astype(np.uint8), np.ones((2, 2), np.uint8)).astype(bool)
     body = (valid & ~edge).astype(np.uint8)
@@ -62,13 +64,17 @@ class DepthMask(MaskStrategy):
     map_rel_threshold: with a network depth source attached, the smallest relative amount by which the network
         must see a pixel nearer than the static map to disagree (before the frame's noise adaptation, as above);
     map_segment_fraction: fraction of a segment's map-covered pixels that must disagree for the whole segment to
-        count; map_min_pixels: fewest map-covered pixels a segment needs to be judged by the map at all.
+        count; map_min_pixels: fewest map-covered pixels a segment needs to be judged by the map at all;
+    map_vote_px: the map is sparse (splatted points): a pixel is in front of the map where more than half of
+        the map-covered pixels in this window around it are;
+    network_edge_step_px: with a network source, depth edges are measured between pixels this far apart (its
+        depth is smooth across an edge over about the upsampling factor; `depth_segments`).
     """
 
     def __init__(self, rel_threshold: float = 0.03, k_sigma: float = 3.0, edge_rel: float = 0.06,
                  segment_fraction: float = 0.1, max_segment_frac: float = 0.4, close_px: int = 5,
                  min_area_frac: float = 0.002, map_rel_threshold: float = 0.15, map_segment_fraction: float = 0.5,
-                 map_min_pixels: int = 30) -> None:
+                 map_min_pixels: int = 30, map_vote_px: int = 11, network_edge_step_px: int = 3) -> None:
         if rel_threshold <= 0 or edge_rel <= 0:
             raise ConfigError(f"mask.rel_threshold={rel_threshold} and mask.edge_rel={edge_rel} must be > 0")
         if not 0 < segment_fraction <= 1 or not 0 < max_segment_frac <= 1:
@@ -81,8 +87,14 @@ class DepthMask(MaskStrategy):
             raise ConfigError(f"mask.map_rel_threshold={map_rel_threshold} must be > 0 and mask.map_segment_fraction="
                               f"{map_segment_fraction} in (0, 1]")
         self.map_rel_threshold, self.map_segment_fraction = map_rel_threshold, map_segment_fraction
-        self.map_min_pixels = map_min_pixels
+        self.map_min_pixels, self.map_vote_px = map_min_pixels, map_vote_px
+        self.network_edge_step_px = network_edge_step_px
         self.depth_source = None
+
+    @property
+    def edge_step_px(self) -> int:
+        """Pixel distance over which depth edges are measured: wider for a network's smooth depth."""
+        return self.network_edge_step_px if self.depth_source is not None else 1
 
     def attach_depth_source(self, source) -> None:
         """Use the map depth a network depth source aligned its output to (`reference_for(depth)`), when it has
@@ -108,6 +120,14 @@ class DepthMask(MaskStrategy):
                                                  float(np.median(sample)) + self.k_sigma * robust_scale(sample))
         return known & (log_ratio > threshold), known
 
+    def map_vote(self, in_front: np.ndarray, known: np.ndarray) -> np.ndarray:
+        """HxW bool: more than half of the map-covered pixels within `map_vote_px` are in front of the map (the
+        sparse map test made dense)."""
+        size = (self.map_vote_px, self.map_vote_px)
+        votes = cv2.boxFilter(in_front.astype(np.float32), -1, size, normalize=False)
+        covered = cv2.boxFilter(known.astype(np.float32), -1, size, normalize=False)
+        return (covered >= 3) & (votes > 0.5 * covered)
+
     def inconsistent(self, inputs: MaskInputs) -> np.ndarray | None:
         """HxW bool pixels whose depth disagrees with the pose, or None without depth for both frames."""
         if inputs.depth0 is None or inputs.depth1 is None or inputs.T_c1_c0 is None or inputs.K is None:
@@ -128,7 +148,8 @@ class DepthMask(MaskStrategy):
         nearer = self.nearer_than_map(inputs)
         if bad is None and nearer is None:
             return MaskResult(mask=np.zeros((h, w), dtype=bool), depth_mask=None)
-        count, labels = segments if segments is not None else depth_segments(inputs.depth0, self.edge_rel)
+        count, labels = segments if segments is not None else depth_segments(inputs.depth0, self.edge_rel,
+                                                                             self.edge_step_px)
         flat = labels.ravel()
         area = np.bincount(flat, minlength=count)
         dynamic = np.zeros(count, dtype=bool)
@@ -142,9 +163,11 @@ class DepthMask(MaskStrategy):
             covered = np.bincount(flat, weights=known.ravel().astype(np.float64), minlength=count)
             hits = np.bincount(flat, weights=in_front.ravel().astype(np.float64), minlength=count)
             dynamic |= (covered >= self.map_min_pixels) & (hits > self.map_segment_fraction * covered)
-            flagged |= in_front
         dynamic &= area < self.max_segment_frac * h * w
         dynamic[0] = False
         mask = dynamic[labels] | (flagged & (labels == 0))
+        if nearer is not None:
+            # where the depth segments do not separate a mover from its background, the map's vote still does
+            mask |= self.map_vote(*nearer)
         mask = clean_mask(mask, 3, self.close_px, int(self.min_area_frac * h * w))
         return MaskResult(mask=mask, depth_mask=mask)

@@ -215,7 +215,7 @@ class FusedMask(MaskStrategy):
         segments = None
         observed_depth = None if inputs.depth0_from_map else inputs.depth0
         if observed_depth is not None and (observed_depth > 0).mean() >= 0.5:
-            segments = depth_segments(observed_depth, self.depth_cue.edge_rel)
+            segments = depth_segments(observed_depth, self.depth_cue.edge_rel, self.depth_cue.edge_step_px)
         depth_result = self.depth_cue(inputs, segments)
         depth_mask = depth_result.depth_mask
         if rt is None:

@@ -35,13 +35,15 @@ def test_network_gives_positive_disparity_at_the_input_size():
     assert out.shape == (2, 1, 64, 96) and (out > 0).all()
 
 
-def test_ssi_loss_is_zero_for_any_affine_map_of_the_true_disparity_and_not_otherwise():
+def test_loss_is_zero_for_any_scale_of_the_true_disparity_and_its_ssi_part_for_any_shift_too():
     depth = smooth_depth()
     truth = 1.0 / depth
-    assert float(relative_depth_loss(3.0 * truth + 0.7, depth)) < 1e-4
+    assert float(relative_depth_loss(3.0 * truth, depth)) < 1e-4
+    # the scale-and-shift-invariant part alone ignores a shift; the scale-only part does not
+    assert float(relative_depth_loss(3.0 * truth + 0.7, depth, scale_only_weight=0.0)) < 1e-4
+    assert float(relative_depth_loss(3.0 * truth + 0.7, depth)) > 0.05
     assert float(relative_depth_loss(depth, depth)) > 0.05  # depth instead of disparity: wrong shape
-    flipped = (3.0 * truth + 0.7).flip(-1)
-    assert float(relative_depth_loss(flipped, depth)) > 0.05
+    assert float(relative_depth_loss((3.0 * truth).flip(-1), depth)) > 0.05
 
 
 def test_alignment_is_least_squares_over_valid_pixels_only():

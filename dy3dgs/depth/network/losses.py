@@ -12,6 +12,11 @@ affine map between them.
   thin furniture legs a 128x96 view cannot resolve).
 - `gradient_matching_loss`: the mean absolute x and y differences of the residual at 4 scales (MiDaS eq. 11):
   it rewards sharp, correctly placed depth edges, which the depth mask needs to outline objects.
+- `scale_only_loss`: the same L1 after the best scale alone, against disparity over its median. Why: with only
+  the shift-invariant term the network may output any shift, and then 1 / output is not proportional to depth;
+  our generator's depth is exact, so we can ask for disparity up to scale, which median scaling (the usual
+  monocular protocol) and a scale-only fit to a few map points both need. The shift-invariant term stays, as
+  MiDaS's, so that the network is also usable with the scale-and-shift fit (`depth.fit_shift`).
 
 Metrics in depth space (`depth_metrics`): AbsRel and delta < 1.25 after median scaling, the usual protocol for
 monocular depth when the scale is unknown.
@@ -51,6 +56,22 @@ def align_scale_shift(prediction: torch.Tensor, target: torch.Tensor, valid: tor
     return scale[:, None, None] * prediction + shift[:, None, None]
 
 
+def align_scale(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """B x H x W prediction times the per-image least-squares scale onto `target` over `valid`."""
+    m = valid.to(prediction.dtype)
+    scale = (m * prediction * target).sum(dim=(1, 2)) / (m * prediction * prediction).sum(dim=(1, 2)).clamp_min(1e-9)
+    return scale[:, None, None] * prediction
+
+
+def scale_only_loss(prediction: torch.Tensor, disparity: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """Mean absolute residual after the best scale alone, against each image's disparity over its median."""
+    target = torch.zeros_like(disparity)
+    for b in range(disparity.shape[0]):
+        if valid[b].any():
+            target[b] = torch.where(valid[b], disparity[b] / disparity[b][valid[b]].median().clamp_min(1e-9), 0.0)
+    return ssi_loss(align_scale(prediction, target, valid), target, valid)
+
+
 def ssi_loss(aligned: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
     """Mean absolute residual over valid pixels (scalar)."""
     m = valid.to(aligned.dtype)
@@ -75,13 +96,18 @@ def gradient_matching_loss(aligned: torch.Tensor, target: torch.Tensor, valid: t
     return total / scales
 
 
-def relative_depth_loss(prediction: torch.Tensor, depth: torch.Tensor, grad_weight: float = 0.5) -> torch.Tensor:
+def relative_depth_loss(prediction: torch.Tensor, depth: torch.Tensor, grad_weight: float = 0.5,
+                        scale_only_weight: float = 1.0) -> torch.Tensor:
     """The training loss: B x H x W predicted disparity, B x H x W ground-truth depth in metres (0 = unknown)
-    -> ssi_loss + grad_weight x gradient_matching_loss (MiDaS uses 0.5)."""
+    -> ssi_loss + grad_weight x gradient_matching_loss (MiDaS uses 0.5) + scale_only_weight x scale_only_loss."""
     valid = depth > 0
-    target = normalise_disparity(torch.where(valid, 1.0 / depth.clamp_min(1e-6), torch.zeros_like(depth)), valid)
+    disparity = torch.where(valid, 1.0 / depth.clamp_min(1e-6), torch.zeros_like(depth))
+    target = normalise_disparity(disparity, valid)
     aligned = align_scale_shift(prediction, target, valid)
-    return ssi_loss(aligned, target, valid) + grad_weight * gradient_matching_loss(aligned, target, valid)
+    loss = ssi_loss(aligned, target, valid) + grad_weight * gradient_matching_loss(aligned, target, valid)
+    if scale_only_weight > 0:
+        loss = loss + scale_only_weight * scale_only_loss(prediction, disparity, valid)
+    return loss
 
 
 def median_scaled(depth_prediction, depth_truth, valid):

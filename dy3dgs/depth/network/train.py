@@ -5,7 +5,7 @@
    both cached under `cache_dir` (rendered once, a few minutes).
 2. AdamW with a one-cycle learning rate over `epochs` passes, batches of `batch_size`, random horizontal flips
    and brightness/contrast jitter; the loss is `losses.relative_depth_loss` (scale-and-shift invariant +
-   gradient matching).
+   gradient matching + scale-only invariant).
 3. After every epoch: the validation loss and AbsRel / delta < 1.25 after median scaling.
 4. The weights (`weights.pt`: config, state_dict, the seeds, the command) and the history (`history.json`)
    are written to `out_dir`.
@@ -38,7 +38,7 @@ class TrainConfig:
     train_seeds / val_seeds: generator seeds (disjoint; never 0-2, 10, 11: `dataset.RESERVED_SEEDS`);
     views_per_seed: training views rendered per seed; val_frames_per_sequence: validation frames per preset
     sequence and seed; epochs, batch_size, lr (peak of the one-cycle schedule), weight_decay, grad_weight (the
-    gradient-matching term's weight); threads: torch threads; seed: torch / shuffling / augmentation seed."""
+    gradient-matching term's weight), scale_only_weight (the scale-only term's, `losses.scale_only_loss`); threads: torch threads; seed: torch / shuffling / augmentation seed."""
 
     train_seeds: list[int] = field(default_factory=lambda: list(range(1000, 1200)))
     val_seeds: list[int] = field(default_factory=lambda: list(range(100, 105)))
@@ -47,11 +47,12 @@ class TrainConfig:
     widths: tuple[int, ...] = DepthNetConfig.widths
     width: int = DepthNetConfig.input_width
     height: int = DepthNetConfig.input_height
-    epochs: int = 30
+    epochs: int = 20
     batch_size: int = 32
-    lr: float = 3e-3
+    lr: float = 2e-3
     weight_decay: float = 1e-4
     grad_weight: float = 0.5
+    scale_only_weight: float = 1.0
     threads: int = 1
     seed: int = 0
     cache_dir: str = "~/.cache/dy3dgs/depth_network"
@@ -108,12 +109,14 @@ def predict_batches(net: DepthNet, rgb: np.ndarray, batch_size: int = 64) -> np.
     return np.concatenate(out)
 
 
-def evaluate(net: DepthNet, data: dict[str, np.ndarray], grad_weight: float) -> dict[str, float]:
+def evaluate(net: DepthNet, data: dict[str, np.ndarray], grad_weight: float,
+             scale_only_weight: float) -> dict[str, float]:
     """Validation loss and median-scaled AbsRel / delta < 1.25 (means over images) on a set."""
     disparity = predict_batches(net, data["rgb"])
     depth = data["depth"]
     with torch.inference_mode():
-        loss = float(relative_depth_loss(torch.from_numpy(disparity), torch.from_numpy(depth), grad_weight))
+        loss = float(relative_depth_loss(torch.from_numpy(disparity), torch.from_numpy(depth), grad_weight,
+                                         scale_only_weight))
     rows = []
     for d_pred, d_true in zip(disparity, depth):
         valid = d_true > 0
@@ -151,7 +154,7 @@ def train(cfg: TrainConfig, command: str = "", progress: bool = True) -> dict:
         for b in range(steps_per_epoch):
             index = order[b * cfg.batch_size:(b + 1) * cfg.batch_size]
             rgb, depth = augment(rgb_all[index], depth_all[index], generator)
-            loss = relative_depth_loss(net(rgb)[:, 0], depth, cfg.grad_weight)
+            loss = relative_depth_loss(net(rgb)[:, 0], depth, cfg.grad_weight, cfg.scale_only_weight)
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
             optimiser.step()
@@ -160,7 +163,7 @@ def train(cfg: TrainConfig, command: str = "", progress: bool = True) -> dict:
             running.append(float(loss.detach()))
             if step % 20 == 0:
                 history["steps"].append({"step": step, "train_loss": float(np.mean(running[-20:]))})
-        val = evaluate(net, val_data, cfg.grad_weight)
+        val = evaluate(net, val_data, cfg.grad_weight, cfg.scale_only_weight)
         history["epochs"].append({"epoch": epoch + 1, "step": step, "train_loss": float(np.mean(running)),
                                   "val_loss": val["loss"], "val_abs_rel": val["abs_rel"],
                                   "val_delta_1.25": val["delta_1.25"],
