@@ -4,7 +4,8 @@ Run: python -m pytest -q benchmarks/bench_depth.py --benchmark-enable -s
 The frame is the real TUM walking frame from tests/data (or ../shared) resized to 320x240, else a textured
 synthetic one. The network is the committed checkpoint (dy3dgs/depth/network/weights/depth_net.pt) when present,
 else a randomly initialised one of the same shape (inference cost does not depend on the weights' values).
-The target is at most 15 ms per frame (issue 12); absolute times on the shared machines are hints.
+The target is at most 15 ms per frame (issue 12); absolute times on the shared machines are hints. Both 1 and 2
+torch threads are measured: on a machine loaded by other jobs two threads can be many times slower than one.
 """
 
 from __future__ import annotations
@@ -35,19 +36,23 @@ def frame() -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def predictor(tmp_path_factory):
-    weights = PACKAGED_WEIGHTS
-    if not weights.is_file():
-        weights = tmp_path_factory.mktemp("depth") / "random.pt"
-        save_checkpoint(DepthNet(), weights, {})
-    threads = torch.get_num_threads()
-    p = DepthNetPredictor(weights, threads=2)
-    yield p
-    torch.set_num_threads(threads)
+def weights(tmp_path_factory) -> Path:
+    if PACKAGED_WEIGHTS.is_file():
+        return PACKAGED_WEIGHTS
+    path = tmp_path_factory.mktemp("depth") / "random.pt"
+    save_checkpoint(DepthNet(), path, {})
+    return path
 
 
-def test_depth_network_per_frame(benchmark, predictor):
+@pytest.mark.parametrize("threads", [1, 2])
+def test_depth_network_per_frame(benchmark, weights, threads):
+    """One frame through `DepthNetPredictor` (area resize to the network's size, forward, bilinear upsample)."""
+    before = torch.get_num_threads()
+    predictor = DepthNetPredictor(weights, threads=threads)
     image = frame()
-    predictor(image)  # warm-up: oneDNN picks its kernels on the first call
-    out = benchmark(predictor, image)
+    try:
+        predictor(image)  # warm-up: oneDNN picks its kernels on the first call
+        out = benchmark(predictor, image)
+    finally:
+        torch.set_num_threads(before)
     assert out.shape == image.shape[:2]
