@@ -77,3 +77,36 @@ def test_builds_from_its_config_file(tiny_weights):
     cfg.weights = str(tiny_weights)
     source = build("depth", cfg)
     assert isinstance(source, LearnedDepth) and not source.requires_sensor
+
+
+def test_the_committed_network_beats_a_constant_depth_on_held_out_generator_views():
+    """A regression test of the committed weights: on views of held-out generator seeds (rendered as the
+    training views are, but from seeds the training never saw) the median-scaled AbsRel is well below the
+    constant-depth baseline's."""
+    from dy3dgs.depth.learned import PACKAGED_WEIGHTS, DepthNetPredictor
+    from dy3dgs.depth.network.dataset import render_seed_views
+    from dy3dgs.depth.network.losses import depth_metrics, median_scaled
+
+    if not PACKAGED_WEIGHTS.is_file():
+        pytest.skip("no committed weights (dy3dgs train depth writes them)")
+    predictor = DepthNetPredictor(PACKAGED_WEIGHTS)
+    rgb, depth = render_seed_views(103, 4, 128, 96)
+    network, constant = [], []
+    for image, truth in zip(rgb, depth):
+        valid = truth > 0
+        predicted = median_scaled(1.0 / predictor(image), truth, valid)
+        network.append(depth_metrics(predicted, truth, valid)["abs_rel"])
+        constant.append(depth_metrics(median_scaled(np.ones_like(truth), truth, valid), truth, valid)["abs_rel"])
+    assert np.mean(network) < 0.5 * np.mean(constant)
+
+
+def test_the_report_finds_the_real_tum_frames_that_have_depth():
+    from dy3dgs.depth.network.report import tum_frames_with_depth
+
+    frames = tum_frames_with_depth()
+    if not frames:
+        pytest.skip("the real TUM frames are in neither tests/data nor ../shared")
+    assert len(frames) == 2
+    for _, rgb, depth in frames:
+        assert rgb.shape == (480, 640, 3) and depth.shape == (480, 640)
+        assert 0.3 < np.median(depth[depth > 0]) < 6.0  # metres: the 5000-per-metre scale was applied
