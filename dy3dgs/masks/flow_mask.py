@@ -1,7 +1,8 @@
 """Flow-only dynamic mask F_m (`mask=flow`): pixels whose observed flow disagrees with the camera's own motion.
 
 The residual (see `dy3dgs.masks.residuals.motion_residual`) is compared against a threshold that adapts to the
-flow noise of the frame pair: median + `k_sigma` x robust scale (1.4826 MAD) of the residual, never below
+flow noise of the frame pair: median + `k_sigma` x robust scale (1.4826 MAD) of the residual (or, when by the
+lower quartile's measure most of the view moves, the same read from that quartile), never below
 `floor_px`, plus `relative` x the observed flow magnitude (flow error grows with the displacement). Speckle is
 removed and holes closed morphologically; blobs under `min_area_frac` of the image are dropped.
 """
@@ -17,11 +18,31 @@ from dy3dgs.masks.residuals import motion_residual
 from dy3dgs.registry import register
 
 
+# Rayleigh(sigma = 1) statistics: lower quartile, median and 1.4826 x MAD of the magnitude of 2-D unit Gaussian
+# noise (residual_threshold reads the static pixels' flow error as such)
+_RAYLEIGH_P25 = 0.7585
+_RAYLEIGH_MEDIAN = 1.1774
+_RAYLEIGH_MAD = 0.6643
+
+
 def residual_threshold(residual: np.ndarray, flow: np.ndarray, k_sigma: float, floor_px: float,
                        relative: float, scale: float) -> np.ndarray:
     """HxW per-pixel threshold in pixels for a residual map (see the module docstring)."""
     sample = residual[::4, ::4].ravel()
     base = float(np.median(sample)) + k_sigma * robust_scale(sample)
+    if sample.size:
+        # median + k MAD assumes static pixels are the majority; once movers cover half the view (a person close to
+        # a still camera) the median is a mover's residual and nothing is flagged. The lower quartile stays on
+        # static pixels while they are a quarter of the view: read as Rayleigh noise (the magnitude of 2-D
+        # Gaussian flow error, sigma = p25 / 0.759) it gives the threshold median + k MAD would give on pure
+        # noise. It takes over only when the median itself lies above it, i.e. when by its own measure most of
+        # the view moves: on moving-camera frames the static error is heavier-tailed than Rayleigh and the
+        # quartile threshold would flag static pixels (measured: walking tuning seed 10, 1.57 -> 3.69 cm ATE
+        # when it always took the lower of the two).
+        median = float(np.median(sample))
+        quartile_base = float(np.quantile(sample, 0.25)) / _RAYLEIGH_P25 * (_RAYLEIGH_MEDIAN + k_sigma * _RAYLEIGH_MAD)
+        if median > quartile_base:
+            base = min(base, quartile_base)
     magnitude = cv2.magnitude(np.ascontiguousarray(flow[..., 0]), np.ascontiguousarray(flow[..., 1]))
     return np.float32(scale) * (np.float32(max(base, floor_px)) + np.float32(relative) * magnitude)
 

@@ -92,6 +92,31 @@ def reprojection(T: np.ndarray, points: np.ndarray, K: np.ndarray) -> tuple[np.n
     return uv, Y
 
 
+def msac_cost(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: np.ndarray, threshold_px: float) -> float:
+    """Mean truncated squared reprojection error (MSAC) of 4x4 T on (n, 3) camera-0 points and (n, 2) frame-1
+    pixels, in units of `threshold_px` squared (0 = perfect, 1 = nothing explained); points behind the camera
+    count as unexplained."""
+    uv, Y = reprojection(T, points, K)
+    err2 = ((uv - pixels) ** 2).sum(axis=1) / threshold_px ** 2
+    err2 = np.where(Y[:, 2] > 0, np.minimum(err2, 1.0), 1.0)
+    return float(err2.mean()) if len(err2) else 1.0
+
+
+def tightest_explanation(candidates, points: np.ndarray, pixels: np.ndarray, K: np.ndarray,
+                         threshold_px: float) -> np.ndarray:
+    """The candidate 4x4 motion (camera-0 -> camera-1) with the least MSAC cost at `threshold_px` on (n, 3)
+    camera-0 points and their (n, 2) frame-1 pixels; the first candidate wins ties.
+
+    Meant for a tight threshold (a fraction of a pixel), to judge hypotheses RANSAC found at a loose one. RANSAC
+    keeps the motion with the most points within its threshold. With a near-still camera and a mover close to it
+    (a person at 0.5 m before a wall at 4.5 m) a small camera translation moves the mover's pixels a lot and the
+    wall's hardly at all, so a wrong motion keeps the wall within a pixel while absorbing the mover and wins the
+    count. The static wall fits the true motion to a tenth of a pixel, which a quarter-pixel threshold sees
+    (measured on such a sequence: at 1 px, and averaged over 1/4, 1/2 and 1 px, the wrong motion still won)."""
+    costs = [msac_cost(T, points, pixels, K, threshold_px) for T in candidates]
+    return candidates[int(np.argmin(costs))]
+
+
 def refine_pose_huber(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: np.ndarray,
                       huber_px: float, iterations: int = 6) -> np.ndarray:
     """Gauss-Newton on the reprojection error with Huber weights (iteratively reweighted least squares).

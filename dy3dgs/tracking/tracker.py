@@ -37,7 +37,8 @@ from dy3dgs.tracking.initialisation import MonocularInitialiser
 from dy3dgs.tracking.keyframes import KeyframePolicy
 from dy3dgs.tracking.local_map import LocalMap
 from dy3dgs.tracking.mask_carry import warp_map_forward, warp_mask_forward
-from dy3dgs.tracking.pose_base import PoseEstimator, PoseInputs, flow_correspondences, reprojection, solve_pnp_robust
+from dy3dgs.tracking.pose_base import (PoseEstimator, PoseInputs, flow_correspondences, reprojection,
+                                      solve_pnp_robust, tightest_explanation)
 from dy3dgs.types import Frame, Intrinsics, Trajectory
 
 RenderDepthFn = Callable[[np.ndarray, Intrinsics], "np.ndarray | None"]
@@ -329,8 +330,9 @@ class Tracker:
 
         First choice: PnP-RANSAC on the map tracks away from the previous frame's dynamic regions - their motion
         has accumulated since their keyframe, so a slow mover that slipped into the map stands out by several
-        pixels where frame-to-frame it would hide in the noise. Else an unmasked PnP-RANSAC on the dense flow, or
-        the constant-velocity prior, whichever explains more correspondences within `ego_ransac_px`."""
+        pixels where frame-to-frame it would hide in the noise. Else an unmasked PnP-RANSAC on the dense flow. Either
+        way the RANSAC motion, the constant-velocity prior and a still camera compete on how tightly they explain
+        the correspondences at a quarter of `ego_ransac_px` (`pose_base.tightest_explanation`)."""
         fe = self.fe
         if fe.ego_guess == "constant_velocity":
             return prior
@@ -339,7 +341,8 @@ class Tracker:
             on_map = solve_pnp_robust(map_points, map_pixels, self.K, prior, 2.0 * fe.ego_ransac_px, 60, 30,
                                       0.3, fe.ego_ransac_px)
             if on_map.ok:
-                return on_map.T_c1_c0
+                return tightest_explanation((on_map.T_c1_c0, prior, np.eye(4)), map_points, map_pixels, self.K,
+                                            0.25 * fe.ego_ransac_px)
         usable = np.ones(depth0.shape, bool)
         if prev_dynamic is not None:
             usable &= ~self._dilate(prev_dynamic, fe.pose_mask_dilate_px)
@@ -347,11 +350,8 @@ class Tracker:
         if len(points) < 30:
             return prior
         coarse = solve_pnp_robust(points, pixels, self.K, prior, fe.ego_ransac_px, 60, 30, 0.2, fe.ego_ransac_px)
-        if not coarse.ok:
-            return prior
-        uv, _ = reprojection(prior, points, self.K)
-        prior_inliers = int((np.linalg.norm(uv - pixels, axis=1) < fe.ego_ransac_px).sum())
-        return coarse.T_c1_c0 if coarse.inliers >= prior_inliers else prior
+        candidates = (coarse.T_c1_c0, prior, np.eye(4)) if coarse.ok else (prior, np.eye(4))
+        return tightest_explanation(candidates, points, pixels, self.K, 0.25 * fe.ego_ransac_px)
 
     def _plausible(self, result) -> bool:
         """Is this pose solve trustworthy? (solver success, no rotation or translation jump). The reason of a
