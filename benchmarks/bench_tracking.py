@@ -19,6 +19,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from dy3dgs.registry import build
+from dy3dgs.threads import blas_threads
 from dy3dgs.tracking.tracker import Tracker
 
 REPO = Path(__file__).resolve().parents[1]
@@ -49,10 +50,11 @@ def track_all(intrinsics, frames, mask: str, pose: str, depth: str = "sensor") -
                       **conf("tracking", "default"))
     stages: dict[str, list[float]] = {}
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    for frame in frames:
-        result = tracker.track(frame)
-        for key, value in result.timings_ms.items():
-            stages.setdefault(key, []).append(value)
+    with blas_threads(1):  # as a run has it (pipeline.run)
+        for frame in frames:
+            result = tracker.track(frame)
+            for key, value in result.timings_ms.items():
+                stages.setdefault(key, []).append(value)
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     return {"fps_wall": len(frames) / wall, "fps_cpu": len(frames) / cpu,
             **{f"{k}_ms": float(np.mean(v[1:])) for k, v in stages.items()}}

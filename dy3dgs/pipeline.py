@@ -25,6 +25,7 @@ from omegaconf import DictConfig, OmegaConf
 from dy3dgs import registry
 from dy3dgs.errors import ConfigError, DatasetError, Dy3dgsError
 from dy3dgs.run_config import check_config, run_seed, seeded
+from dy3dgs.threads import blas_threads
 from dy3dgs.types import Trajectory
 
 log = logging.getLogger(__name__)
@@ -239,7 +240,8 @@ def run(cfg: DictConfig, out_dir: Path, progress: bool = True) -> dict[str, Any]
     memory = PeakMemory()
     wall_start = time.perf_counter()
     try:
-        with memory, _interrupts_as_exceptions(), Progress(len(sequence), label, enabled=progress) as shown:
+        with memory, _interrupts_as_exceptions(), blas_threads(1), \
+                Progress(len(sequence), label, enabled=progress) as shown:
             _track_sequence(cfg, sequence, tracker, mapper, state, mask_scores, shown)
             mapping_summary = mapper.finish() if mapper is not None else None
     except (KeyboardInterrupt, RunInterrupted) as exc:
