@@ -231,6 +231,9 @@ is the benchmark). Under load from other jobs two threads can be far slower than
 for a descheduled thread), which is why the tracker's process setting (the mapper sets 1 thread) is kept.
 
 ![loss curves](loss_curves.png)
+
+The masks and the tracking with this depth (`depth=learned`, mask IoU and ATE over held-out seeds):
+[mask_ablation.md](mask_ablation.md), written by `python -m dy3dgs.depth.mask_ablation`.
 """
 
 
