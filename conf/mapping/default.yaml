@@ -35,6 +35,8 @@ prune_dynamic_ratio: 0.6      # prune Gaussians seen on dynamic pixels (or float
 prune_min_dynamic_hits: 2     # ... and at least this many times
 occlusion_tolerance: 0.1      # a Gaussian farther than the keyframe depth by this (relative) is occluded there
 nan_lr_factor: 0.5            # learning rates are multiplied by this after each non-finite recovery
+fill_holes_at_finish: true    # at finish(), seed every keyframe's still-unexplained static pixels (holes left where
+                              # a concurrent mapper that fell behind optimised no keyframe; one render per keyframe)
 final_iterations: 0           # extra steps over all keyframes at finish() (not counted in mapping_ms_per_kf)
 coalesce_backlog: true        # concurrent: keyframes queued behind newer ones are kept as views, not seeded/optimised
 train_crop: null              # [width, height] random crop of a view rendered per step (null: the whole view):

@@ -113,6 +113,7 @@ class MappingSettings:
     occlusion_tolerance: float = 0.1  # relative depth margin for occluded / floating
     nan_lr_factor: float = 0.5  # learning rates times this after each non-finite recovery
     final_iterations: int = 0  # extra steps over all keyframes at finish()
+    fill_holes_at_finish: bool = True  # at finish(), seed every keyframe's still-unexplained static pixels
     coalesce_backlog: bool = True  # concurrent: keyframes queued behind newer ones only become views
     train_crop: tuple | list | None = None  # [width, height] random crop rendered per step (None: whole view)
     error_weighted_views: bool = True  # pick window / past views with probability ~ their last loss
@@ -246,6 +247,15 @@ class Mapper:
             self._queue.put(("stop", None))
             self._worker.join()
         self._raise_worker_error()
+        if self.cfg.fill_holes_at_finish and self._views:
+            # A concurrent mapper that falls behind optimises only some keyframes (the backlog is coalesced),
+            # and only those are seeded: static pixels that no optimised keyframe saw (e.g. behind a person
+            # there) stay empty and render black. Seeding them from every keyframe's own colour and depth now
+            # fills those holes with unrefined Gaussians, one render per keyframe, no optimisation.
+            with self._state_lock:
+                for view in self._views:
+                    self._seed(view)
+                self._publish()
         if self.cfg.final_iterations > 0 and self._views:
             with self._state_lock:
                 self._optimise(self.cfg.final_iterations, list(range(len(self._views))))

@@ -200,8 +200,8 @@ def main() -> None:
               **provenance()}
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{args.name}.json").write_text(json.dumps(record, indent=2) + "\n")
-    md = [f"# {record['what']}", "", f"Written by `python results/mapping/make_full_runs.py --seeds "
-          f"{' '.join(map(str, args.seeds))} --name {args.name}`{' ' + ' '.join(args.extra) if args.extra else ''}.",
+    md = [f"# {record['what']}", "", "Written by `python results/mapping/make_full_runs.py "
+          f"{' '.join(sys.argv[1:])}`.",
           "Static PSNR/SSIM at the frames' resolution on ground-truth static pixels; held-out = 30 non-keyframe "
           "frames rendered at their estimated poses.", "", table(rows, commands), "## paper - uniform", ""]
     md += [f"- {k}: held-out {v['psnr_gain_db_heldout']:+.2f} dB, keyframes {v['psnr_gain_db_keyframes']:+.2f} dB"

@@ -8,6 +8,7 @@ conf/mapping/default.yaml; times are per optimised keyframe in sync mode, on wha
 1-minute load average is written beside each), so compare them within one run of this script only.
 
 Run from the repository root:  python results/mapping/make_tuning.py   [--seeds 10 11 --frames 120]
+(the committed tuning.md is seed 10 only: the shared machine left no time for seed 11)
 Writes results/mapping/tuning.json and tuning.md.
 """
 
@@ -29,19 +30,16 @@ SETTINGS = {
                                                              "error_weighted_views": False, "max_gaussians": 30000,
                                                              "seed_depth_margin": 0.1},
     "320x240, window views only": {"past_views": 0, "error_weighted_views": False, "seed_depth_margin": 0.1},
-    "320x240, seed_stride 3": {"seed_stride": 3, "seed_size": 0.6},
     "320x240, 160x120 training crops": {"train_crop": [160, 120]},
     "default (320x240, error-weighted views, 1 past view, seed_depth_margin 0.3)": {},
-    "default, seed_depth_margin 0.1 (the former)": {"seed_depth_margin": 0.1},
     "default + exposure compensation": {"exposure_compensation": True},
-    "default, 20 iterations (mapping=quality)": {"iterations": 20},
 }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--preset", default="walking")
-    parser.add_argument("--seeds", nargs="+", type=int, default=[10, 11])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[10])
     parser.add_argument("--frames", type=int, default=120)
     parser.add_argument("--out", default=str(REPO / "results" / "mapping"))
     args = parser.parse_args()

@@ -254,3 +254,18 @@ def test_training_crops_and_error_weighted_views_still_fit_the_scene(renderer):
     rgb, _, _ = mapper.render(kf.T_wc, scene.intrinsics())
     assert np.abs(rgb.astype(float) - kf.rgb).mean() < 20  # 0..255 scale: the textured wall is reproduced
     assert all(np.isfinite(mapper._view_loss)) and len(mapper._view_loss) == 3
+
+
+def test_holes_left_by_a_coalesced_backlog_are_seeded_at_finish(renderer):
+    """A keyframe kept only as a view (a coalesced backlog: not seeded) leaves the wall it alone saw empty;
+    fill_holes_at_finish seeds it from that keyframe's own colour and depth."""
+    K = scene.intrinsics()
+    alphas = {}
+    for fill in (False, True):
+        mapper = _mapper(renderer, iterations=4, fill_holes_at_finish=fill)
+        first, far = scene.keyframes(8)[0], scene.keyframes(8)[7]  # 0.35 m apart: new wall at one side
+        mapper._integrate(first)
+        mapper._integrate(far, optimise=False)
+        mapper.finish()
+        alphas[fill] = mapper.render(far.T_wc, K)[2]
+    assert alphas[False].mean() < 0.9 and alphas[True].mean() > alphas[False].mean() + 0.05
