@@ -254,7 +254,7 @@ class Mapper:
             # fills those holes with unrefined Gaussians, one render per keyframe, no optimisation.
             with self._state_lock:
                 for view in self._views:
-                    self._seed(view)
+                    self._seed(view, include_dynamic=False)  # no pruning follows: never seed what it would prune
                 self._publish()
         if self.cfg.final_iterations > 0 and self._views:
             with self._state_lock:
@@ -350,9 +350,10 @@ class Mapper:
             K=_renderer_K(self.map_intrinsics), T_wc=T_wc,
             rgb_u8=rgb, depth_np=depth, dynamic_np=mask)
 
-    def _seed(self, view: _MappingView) -> None:
+    def _seed(self, view: _MappingView, include_dynamic: bool | None = None) -> None:
         """Add Gaussians where the map does not explain the keyframe yet: low rendered alpha, or a keyframe
-        surface clearly in front of the rendered one (something new appeared)."""
+        surface clearly in front of the rendered one (something new appeared). include_dynamic: seed (and flag)
+        dynamic pixels too; None = `seed_dynamic`."""
         depth = view.depth_np
         if (depth > 0).mean() < 0.01:
             # no depth at all (a monocular start): use the map's own depth, else a fronto-parallel guess
@@ -369,7 +370,8 @@ class Mapper:
         dynamic = view.dynamic_np if self.dynamic_aware else np.zeros_like(view.dynamic_np)
         seeds = seeds_from_depth(view.rgb_u8, depth, dynamic, self.map_intrinsics.K, view.T_wc,
                                  anchor=view.index, stride=self.cfg.seed_stride, where=where,
-                                 include_dynamic=self.cfg.seed_dynamic, size=self.cfg.seed_size)
+                                 include_dynamic=self.cfg.seed_dynamic if include_dynamic is None
+                                 else include_dynamic, size=self.cfg.seed_size)
         room = max(0, self.cfg.max_gaussians - len(self.gaussians))
         if len(seeds) > room:
             pick = np.sort(self._rng.choice(len(seeds), size=room, replace=False))
