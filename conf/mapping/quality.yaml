@@ -1,6 +1,5 @@
-# Sharper maps at about 1.7x the mapping time of `default`: more Adam steps per keyframe (measured with the mapper
-# alone on generated walking, seed 10: +0.5 dB held-out static PSNR at 320x240 for 20 instead of 12 steps without
-# the error-weighted views; results/mapping/README.md). Use: mapping=quality.
+# Sharper maps at about 1.7x the mapping time of `default`: 20 instead of 12 Adam steps per keyframe (not
+# re-measured at the final defaults; results/mapping/README.md). Use: mapping=quality.
 defaults:
   - default
   - _self_
