@@ -144,6 +144,9 @@ def main(argv: list[str] | None = None) -> int:
               f"(dy3dgs/depth/mask_ablation.py); {args.frames} frames per run, monocular, default settings "
               f"otherwise (mapping on). Means ± standard deviation over the seeds run of {', '.join(map(str, args.seeds))} "
               f"(the runs column counts them).\n\n")
+    if args.no_run:
+        header += ("Summarised with `--no-run` from the cells already run (each by an invocation of this script, "
+                   "e.g. with `--masks fused --seeds 100` for a subset); a cell not in the table was not run.\n\n")
     (out / "mask_ablation.md").write_text(header + markdown)
     print(markdown)
     return 0
