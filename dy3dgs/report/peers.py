@@ -25,13 +25,16 @@ DECIMALS = 2
 class PeerCell:
     """One configuration on one scene and seed (or over all seeds of a scene): ATE cell in cm, frames with a
     pose and frames in the sequence (medians over the runs that did not fail; summed over seeds in a summary),
-    and the median tracking FPS with the timing group of the runs (None when they do not share one)."""
+    the median tracking FPS with the timing group of the runs (None when they do not share one), and the median
+    tracking FPS of the runs of each timing group (a cell can hold repeats from a sweep and from side-by-side
+    scripts; an FPS ratio may only pair runs timed together)."""
 
     ate: Cell
     tracked: int | None = None
     in_sequence: int | None = None
     fps: float | None = None
     timing_group: str | None = None
+    fps_by_group: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -73,10 +76,16 @@ def _seed_cell(group) -> PeerCell:
     ate = collate.aggregate(values, failed=failed, seeds=group["seed_key"], measured=True, median=True)
     fps = [v for v in ok.get("tracking_fps", []) if v is not None and v == v]
     groups = {g for g in ok.get("timing_group", []) if isinstance(g, str) and g}
+    by_group: dict[str, list[float]] = {}
+    for _, run in ok.iterrows():
+        group_id, value = run.get("timing_group"), run.get("tracking_fps")
+        if isinstance(group_id, str) and group_id and value is not None and value == value:
+            by_group.setdefault(group_id, []).append(float(value))
     return PeerCell(ate=ate, tracked=_median_int(_tracked(r) for _, r in ok.iterrows()),
                     in_sequence=_median_int(ok.get("frames_in_sequence", [])),
                     fps=float(np.median(fps)) if fps else None,
-                    timing_group=groups.pop() if len(groups) == 1 else None)
+                    timing_group=groups.pop() if len(groups) == 1 else None,
+                    fps_by_group={g: float(np.median(v)) for g, v in by_group.items()})
 
 
 def _summary(cells: list[PeerCell], seeds: list) -> PeerCell:
@@ -103,11 +112,12 @@ def _fps_ratios(table: PeerTable) -> list[str]:
             ratios, groups = [], set()
             for (scene, seed, method), cell in table.cells.items():
                 other = table.cells.get((scene, seed, peer))
-                if method != mine or other is None or cell.fps is None or other.fps is None:
+                if method != mine or other is None:
                     continue
-                if cell.timing_group is not None and cell.timing_group == other.timing_group and other.fps > 0:
-                    ratios.append(cell.fps / other.fps)
-                    groups.add(cell.timing_group)
+                for group_id in sorted(set(cell.fps_by_group) & set(other.fps_by_group)):
+                    if other.fps_by_group[group_id] > 0:
+                        ratios.append(cell.fps_by_group[group_id] / other.fps_by_group[group_id])
+                        groups.add(group_id)
             if ratios:
                 lines.append(f"{mine} / {peer}: {float(np.median(ratios)):.2f}x (median over {len(ratios)} "
                              f"scene-seed pairs, range {min(ratios):.2f}-{max(ratios):.2f}; timing group(s) "

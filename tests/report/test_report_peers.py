@@ -81,3 +81,16 @@ def test_no_peer_runs_say_what_fills_the_table(tmp_path):
     assert "EXPERIMENT=peers" in peers.to_markdown(table)
     assert peers.to_csv(table).startswith("scene,seed,method")
     assert "no runs of both" in peers.to_latex(table)
+
+
+def test_the_fps_ratio_pairs_only_runs_of_the_same_timing_group(tmp_path):
+    """A peer cell can hold repeats from the sweep (other load, no group) and from two side-by-side scripts: the
+    ratio takes ours against the peer's runs of ours' group only."""
+    d = tmp_path / "records"
+    _run(d, "dy3dgs", 0, 0, 2.0, 15.0, timing_group="new")
+    _run(d, "dso", 0, 0, 1.0, 60.0)  # sweep repeat on a quiet machine
+    _run(d, "dso", 0, 1, 1.0, 50.0, timing_group="old")
+    _run(d, "dso", 0, 2, 1.0, 30.0, timing_group="new")
+    table = peers.build_peer_table(tables._frame([d]))
+    assert table.fps_ratios == ["Ours (fused+single_pass) / DSO: 0.50x (median over 1 scene-seed pairs, range "
+                                "0.50-0.50; timing group(s) new)"]
