@@ -18,31 +18,31 @@ synthetic:
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0051, 0.0037, 0.0071], median: 0.0051, note: '2026-12-16, 2-core CPU, commit fb8243d, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0051, 0.0037, 0.0075], median: 0.0051, note: '2026-12-17, 2-core CPU, commit 90bb060+, python -m dy3dgs.eval.gates'}
     - name: fused+single_pass+sensor
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: sensor}
       slow: true
       ate_rmse_max_m: 0.017
-      measured: {seeds: [0.0043, 0.0105, 0.0082], median: 0.0082, note: '2026-12-16, 2-core CPU, commit fb8243d, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0043, 0.0057, 0.0090], median: 0.0057, note: '2026-12-17, 2-core CPU, commit 90bb060+, python -m dy3dgs.eval.gates'}
     - name: fused+single_pass+map
       seq: synth_balloon
       variant: {mask: fused, pose: single_pass, depth: map}
       frames: 60
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0058, 0.0052, 0.0209], median: 0.0058, note: '2026-12-16, 2-core CPU, commit fb8243d, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0058, 0.0052, 0.0209], median: 0.0058, note: '2026-12-17, 2-core CPU, commit 90bb060+, python -m dy3dgs.eval.gates'}
     - name: fused+iterative+map
       seq: synth_balloon
       variant: {mask: fused, pose: iterative, depth: map}
       frames: 60
       slow: true
       ate_rmse_max_m: 0.014
-      measured: {seeds: [0.0057, 0.0052, 0.0210], median: 0.0057, note: '2026-12-16, 2-core CPU, commit fb8243d, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0057, 0.0052, 0.0210], median: 0.0057, note: '2026-12-17, 2-core CPU, commit 90bb060+, python -m dy3dgs.eval.gates'}
     - name: fused+single_pass+map
       seq: synth_static          # the control: masking must not hurt a static scene
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0052, 0.0038, 0.0065], median: 0.0052, note: '2026-12-16, 2-core CPU, commit fb8243d, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0052, 0.0038, 0.0065], median: 0.0052, note: '2026-12-17, 2-core CPU, commit 90bb060+, python -m dy3dgs.eval.gates'}
   # median over the seeds of ATE(variant) / ATE(same variant with mask=none), on the same frames
   ratios:
     - name: fused-vs-none+map
@@ -55,7 +55,7 @@ synthetic:
         tracks these clips about as well as fused (balloon 60 frames: ratios 0.97, 1.01, 3.84 - seed 2 is worse
         WITH the mask; walking 40: 1.06, 0.99, 0.41; box 60: 0.88, 0.68, 0.89): re-set this gate (a longer or more
         dynamic clip) or make the mask pay again"
-      measured: {seeds: [1.0596, 1.0301, 3.6480], median: 1.0596, note: '2026-12-16, 2-core CPU, commit fb8243d, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [1.0596, 1.0301, 3.6480], median: 1.0596, note: '2026-12-17, 2-core CPU, commit 90bb060+, python -m dy3dgs.eval.gates'}
 
 # real: `make test-slow`, only for sequences present under the data root. The ceiling of each sequence is
 # tolerance_factor x the paper's published keyframe ATE of `method` for it (conf/published/<table>.yaml), for the
@@ -89,12 +89,12 @@ tracker_scenes:
 # median of 3 repeats per seed), and frames tracked of 900. Not a `make test` gate (15 runs of 300 frames): the
 # synthetic gates above hold our side of it on short clips; these are the figures a tracker change is judged by.
 peers:
-  measured_on: '2026-12-16, 2-core CPU, ours at aa600a5 (mapping on), DSO 7b0c99f + compat patch'
+  measured_on: '2026-12-17, 2-core CPU, ours at 90bb060 (mapping on), DSO 7b0c99f + compat patch (2026-12-16)'
   scenes:
-    synth_walking:              {ours_ate_cm: 6.28, ours_tracked: 900, dso_ate_cm: 3.29, dso_tracked: 413}
+    synth_walking:              {ours_ate_cm: 5.23, ours_tracked: 900, dso_ate_cm: 3.29, dso_tracked: 413}
     synth_balloon:              {ours_ate_cm: 1.18, ours_tracked: 900, dso_ate_cm: 6.17, dso_tracked: 525}
     synth_box:                  {ours_ate_cm: 0.84, ours_tracked: 900, dso_ate_cm: 1.43, dso_tracked: 770}
     synth_static_camera_person: {ours_ate_cm: 1.79, ours_tracked: 900, dso_ate_cm: 1.19, dso_tracked: 867}
     synth_static:               {ours_ate_cm: 0.95, ours_tracked: 900, dso_ate_cm: 0.63, dso_tracked: 852}
-  # python -m dy3dgs.peers.side_by_side seq=synth_box seq.seed=0 seq.frames=300 --pairs 3 (machine at load ~1.6)
-  tracking_fps_ratio_ours_over_dso: 0.57   # wall FPS ratio 0.44 (ours 18-19 FPS wall, 24 in track(); DSO 41-44)
+  # python -m dy3dgs.peers.side_by_side --pairs 3 seq=synth_box seq.seed=0 seq.frames=300 (machine at load ~2.4)
+  tracking_fps_ratio_ours_over_dso: 0.56   # wall FPS ratio 0.45 (ours 10-14 FPS wall, 13-18 in track(); DSO 27-30)
