@@ -29,7 +29,8 @@ def residual_threshold(residual: np.ndarray, flow: np.ndarray, k_sigma: float, f
                        relative: float, scale: float) -> np.ndarray:
     """HxW per-pixel threshold in pixels for a residual map (see the module docstring)."""
     sample = residual[::4, ::4].ravel()
-    base = float(np.median(sample)) + k_sigma * robust_scale(sample)
+    median = float(np.median(sample))
+    base = median + k_sigma * robust_scale(sample)
     if sample.size:
         # median + k MAD assumes static pixels are the majority; once movers cover half the view (a person close to
         # a still camera) the median is a mover's residual and nothing is flagged. The lower quartile stays on
@@ -39,7 +40,6 @@ def residual_threshold(residual: np.ndarray, flow: np.ndarray, k_sigma: float, f
         # the view moves: on moving-camera frames the static error is heavier-tailed than Rayleigh and the
         # quartile threshold would flag static pixels (measured: walking tuning seed 10, 1.57 -> 3.69 cm ATE
         # when it always took the lower of the two).
-        median = float(np.median(sample))
         quartile_base = float(np.quantile(sample, 0.25)) / _RAYLEIGH_P25 * (_RAYLEIGH_MEDIAN + k_sigma * _RAYLEIGH_MAD)
         if median > quartile_base:
             base = min(base, quartile_base)

@@ -336,13 +336,14 @@ class Tracker:
         fe = self.fe
         if fe.ego_guess == "constant_velocity":
             return prior
+        tight_px = 0.25 * fe.ego_ransac_px
         # the first keyframe's tracks were spawned before any mask existed: not yet a trustworthy reference
         if fe.use_map_tracks and len(self.keyframe_indices) >= 2 and len(map_points) >= 40:
             on_map = solve_pnp_robust(map_points, map_pixels, self.K, prior, 2.0 * fe.ego_ransac_px, 60, 30,
                                       0.3, fe.ego_ransac_px)
             if on_map.ok:
                 return tightest_explanation((on_map.T_c1_c0, prior, np.eye(4)), map_points, map_pixels, self.K,
-                                            0.25 * fe.ego_ransac_px)
+                                            tight_px)
         usable = np.ones(depth0.shape, bool)
         if prev_dynamic is not None:
             usable &= ~self._dilate(prev_dynamic, fe.pose_mask_dilate_px)
@@ -351,7 +352,7 @@ class Tracker:
             return prior
         coarse = solve_pnp_robust(points, pixels, self.K, prior, fe.ego_ransac_px, 60, 30, 0.2, fe.ego_ransac_px)
         candidates = (coarse.T_c1_c0, prior, np.eye(4)) if coarse.ok else (prior, np.eye(4))
-        return tightest_explanation(candidates, points, pixels, self.K, 0.25 * fe.ego_ransac_px)
+        return tightest_explanation(candidates, points, pixels, self.K, tight_px)
 
     def _plausible(self, result) -> bool:
         """Is this pose solve trustworthy? (solver success, no rotation or translation jump). The reason of a
