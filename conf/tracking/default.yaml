@@ -24,6 +24,8 @@ pose_mask_dilate_px: 4      # dynamic mask grown by this many px before the pose
 use_map_tracks: true        # pose from static map points + flow-chained tracks (frame-to-map)
 triangulation_min_deg: 1.0  # smallest triangulation angle of a new monocular map point (degrees)
 init_motion_px: 0.0         # two-view init: drop points off their track by > this px in a frame in between (0 = off; 3 = tried)
+init_still_after: 10        # monocular: no two-view start after this many frames and ...
+init_still_px: 0.5          # ... tracks moved < this beyond the camera's turn (px): start from unit-depth points (0 = never)
 reacquire_below: 0          # monocular: below this many tracked map points, re-find map points whose tracks died (0 = off;
                             # 200 measured neutral on ATE over the tuning seeds, but it avoids re-initialisations)
 triangulate_every_frame: false  # monocular: triangulate new points every frame, not only at keyframes

@@ -76,12 +76,17 @@ class InitialisationConfig:
 
     init_min_flow_px, init_min_parallax_deg: the two-view initialisation waits for this median track motion (px)
     and triangulation angle (deg); init_motion_px: drop new points off their track by more than this in a frame in
-    between (movers along their epipolar line; 0 = off); reinit_after: consecutive lost frames before the map is
+    between (movers along their epipolar line; 0 = off); init_still_after, init_still_px: after this many frames
+    without a two-view start, a camera whose tracks moved less than init_still_px (px, median) beyond what its
+    rotation explains starts the map from unit-depth points instead (a still or only turning camera; 0 = never);
+    reinit_after: consecutive lost frames before the map is
     rebuilt."""
 
     init_min_flow_px: float = 6.0
     init_min_parallax_deg: float = 1.0
     init_motion_px: float = 0.0
+    init_still_after: int = 10
+    init_still_px: float = 0.5
     reinit_after: int = 3
 
 

@@ -5,6 +5,10 @@ moved `init_min_flow_px` and their median triangulation angle exceeds `init_min_
 matrix then gives the relative pose, triangulation the points, and the scale is set so that the points' median
 depth is `init_scale` (1 at the very start, the old map's median depth after a relocalisation, so a restarted
 map keeps roughly the old scale). The frames between the two views are re-posed by PnP on the new points.
+
+A camera that stays still (or only turns) never gives two views that parallax: after `init_still_after` frames,
+if its rotation explains the tracks' motion to within `init_still_px`, the map starts from unit-depth points
+(`constant_depth_start`) and the bundle adjustment fixes depths once the camera moves.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ from dy3dgs.geometry import invert
 from dy3dgs.tracking.config import InitialisationConfig
 from dy3dgs.tracking.local_map import LocalMap
 from dy3dgs.tracking.pose_base import reprojection, solve_pnp_robust
-from dy3dgs.tracking.two_view import two_view_initialise
+from dy3dgs.tracking.two_view import TwoViewResult, two_view_initialise
 
 
 class MonocularInitialiser:
@@ -59,11 +63,16 @@ class MonocularInitialiser:
         if len(common) < 60:
             return None
         uv0, uv1 = uv_ref[i_ref], tracks.positions[i_now]
-        if np.median(np.linalg.norm(uv1 - uv0, axis=1)) < self.config.init_min_flow_px:
-            return None
-        init = two_view_initialise(uv0, uv1, K, 1.0, 60, self.config.init_min_parallax_deg)
+        init = None
+        if np.median(np.linalg.norm(uv1 - uv0, axis=1)) >= self.config.init_min_flow_px:
+            init = two_view_initialise(uv0, uv1, K, 1.0, 60, self.config.init_min_parallax_deg)
         if init is None:
-            return None
+            still_after = self.config.init_still_after
+            if still_after <= 0 or len(self.history) < still_after:
+                return None
+            init = self.constant_depth_start(uv0, uv1)
+            if init is None:
+                return None
         scale = self.init_scale / float(np.median(init.points0[:, 2]))
         T_c1_c0 = init.T_c1_c0.copy()
         T_c1_c0[:3, 3] *= scale
@@ -84,6 +93,35 @@ class MonocularInitialiser:
             tracks.observe(index)
         self.history = []
         return velocity
+
+    def constant_depth_start(self, uv0: np.ndarray, uv1: np.ndarray) -> TwoViewResult | None:
+        """A start for a camera that barely moves (or only turns), where two views cannot triangulate: every
+        reference track is put at unit depth along its ray (DSO starts from a constant inverse depth too), and
+        the current frame is posed by PnP on those points. Only when the camera is still: the tracks' median
+        distance from where the rotation alone puts them is below `init_still_px` (a translating camera waits
+        for the two-view start). Rotation is exact for any depth; the small
+        translation and the depths are left to the bundle adjustment once the camera has moved. Tracks PnP
+        cannot explain within its threshold (movers) get no point.
+
+        (n, 2) reference and current pixels of the common tracks -> TwoViewResult (T_c1_c0, unit-depth points0 of
+        the `good` tracks), or None when PnP fails."""
+        K = self.map.K
+        rays = np.column_stack([uv0, np.ones(len(uv0))]) @ np.linalg.inv(K).T  # (n, 3), z = 1
+        pose = solve_pnp_robust(rays, uv1, K, None, 1.5, 100, 60, 0.5, 1.0)
+        if not pose.ok:
+            return None
+        turn = np.eye(4)
+        turn[:3, :3] = pose.T_c1_c0[:3, :3]
+        uv_turned, _ = reprojection(turn, rays, K)
+        if np.median(np.linalg.norm(uv_turned - uv1, axis=1)) >= self.config.init_still_px:
+            # the tracks moved more than the turn explains: the camera translates, and unit depths would bias
+            # the translation for good (measured: walking tuning seed 10, 1.57 -> 2.25 cm); wait for two views
+            return None
+        uv, cam = reprojection(pose.T_c1_c0, rays, K)
+        good = (np.linalg.norm(uv - uv1, axis=1) < 1.5) & (cam[:, 2] > 0)
+        if good.sum() < 60:
+            return None
+        return TwoViewResult(pose.T_c1_c0, rays[good], good, 0.0)
 
     def reject_moving_points(self, ids: np.ndarray,
                              reposed: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:

@@ -40,6 +40,9 @@ class BoxRoomScene:
         T = np.eye(4)
         if self.motion == "static":
             return T
+        if self.motion == "turning":  # a camera on a tripod head: rotation only, no parallax to triangulate from
+            T[:3, :3] = so3_exp(np.array([0.03 * np.sin(1.3 * t), 0.15 * np.sin(0.9 * t), 0.0]))
+            return T
         T[:3, 3] = [0.35 * np.sin(0.9 * t), 0.12 * np.sin(1.7 * t + 0.3), 0.25 * np.sin(0.6 * t)]
         T[:3, :3] = so3_exp(np.array([0.06 * np.sin(1.1 * t), 0.12 * np.sin(0.8 * t + 0.5), 0.03 * np.sin(1.3 * t)]))
         return T
