@@ -17,6 +17,8 @@ from pathlib import Path
 
 import yaml
 
+from dy3dgs.errors import ConfigError
+
 REPO = Path(__file__).resolve().parent.parent
 CONF = REPO / "conf"
 LAUNCHERS = ("basic", "parallel", "local", "slurm")
@@ -43,6 +45,18 @@ def parse_args(argv: list[str]) -> tuple[str, int, str, list[str]]:
         known = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
         raise SystemExit(f"error: unknown experiment {experiment!r}; known: {', '.join(known)}")
     return experiment, repeats, launcher, rest
+
+
+def experiment_params(experiment: str) -> dict[str, list[str]]:
+    """The sweep axes that conf/experiment/EXPERIMENT.yaml declares (`hydra.sweeper.params`), each as its values in
+    the declared order: the experiment's cells before any command-line override, for the reports that lay them out."""
+    path = CONF / "experiment" / f"{experiment}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
+        raise ConfigError(f"unknown experiment {experiment!r} (no {path}); known: {', '.join(known)}")
+    declared = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    params = ((declared.get("hydra") or {}).get("sweeper") or {}).get("params") or {}
+    return {str(key): [v.strip() for v in str(value).split(",") if v.strip()] for key, value in params.items()}
 
 
 def command(experiment: str, repeats: int, launcher: str, overrides: list[str]) -> list[str]:

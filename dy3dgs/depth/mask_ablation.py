@@ -1,56 +1,83 @@
-"""Mask IoU and ATE of mask=none/flow/depth/fused with a depth source, over generated scenes and held-out seeds.
+"""The tables of the depth-mask ablation: mask IoU and ATE of mask=none/flow/depth/fused per depth source.
 
-    python -m dy3dgs.depth.mask_ablation --depth learned map --seeds 100 101 102 \
-        --scenes synth_walking synth_balloon synth_box [--frames 150] [--out results/depth_network]
+    DY3DGS_RECORDS=records/depth_mask_ablation make ablation experiment=depth_mask_ablation
+    python -m dy3dgs.depth.mask_ablation records/depth_mask_ablation [MORE_RECORDS...] [--out results/depth_network]
 
-Runs `bench.py` once per (depth, scene, seed, mask), one after the other, with the default settings otherwise
-(mapping on, monocular), its records kept apart from the project's (`--records`, default
-outputs/depth_mask_ablation/records); a cell whose metrics.json exists is not run again. Then writes
-`mask_ablation.md` / `mask_ablation.csv` into `--out`: per depth source and mask, per scene and over all, the
-mean and spread over seeds of the mask IoU, the ATE RMSE (cm, Sim(3)-aligned), the lost frames, the static-pixel
-PSNR of the map at held-out frames (the mapping depth loss L_d is supervised by the source's depth) and, for a
-network depth, its agreement with the map on static points (`depth_map_*` metrics, `map_aligned.py`).
-Seeds 100-104 are held out from the depth network's training (seeds 1000-1199) and are not the tracker
-tables' seeds (0-2) nor its tuning seeds (10, 11).
+The runs are the cells of conf/experiment/depth_mask_ablation.yaml (the project's sweep runs them and skips the
+cells already complete); this reads their records (records folders as runs write them, or exported `.jsonl`
+files) and writes `mask_ablation.md` / `mask_ablation.csv` into `--out`: per depth source and mask, per scene
+and over all, the mean and spread over seeds of the mask IoU, the ATE RMSE (cm, Sim(3)-aligned), the lost frames,
+the static-pixel PSNR of the map at held-out frames (the mapping depth loss L_d is supervised by the source's
+depth) and, for a network depth, its agreement with the map on static points (`depth_map_*` metrics,
+`map_aligned.py`). A failed run counts in `failed` (and has no IoU or ATE); runs not complete are left out. Rows
+follow the experiment's declared order of depth sources and scenes, so a subset of cells lays out as the full
+table does.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import json
-import os
-import subprocess
+import io
 import sys
 from pathlib import Path
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[2]
+from dy3dgs.errors import Dy3dgsError
+
+EXPERIMENT = "depth_mask_ablation"
 MASKS = ("none", "flow", "depth", "fused")
 
 
-def cell_dir(root: Path, depth: str, scene: str, seed: int, mask: str) -> Path:
-    return root / f"{depth}_{scene}_s{seed}_{mask}"
+class AblationError(Dy3dgsError):
+    """The records cannot make one ablation table (none found, or two runs in one cell)."""
 
 
-def run_cell(root: Path, records: Path, depth: str, scene: str, seed: int, mask: str, frames: int,
-             extra: list[str]) -> dict | None:
-    """One bench.py run (skipped when its metrics.json exists) -> its metrics, or None when it failed."""
-    out = cell_dir(root, depth, scene, seed, mask)
-    metrics_file = out / "metrics.json"
-    if not metrics_file.exists():
-        command = [sys.executable, str(REPO / "bench.py"), f"seq={scene}", f"seq.seed={seed}", f"seq.frames={frames}",
-                   f"depth={depth}", f"mask={mask}", "save_figures=false", f"hydra.run.dir={out}",
-                   f"records_dir={records}", *extra]
-        print(" ".join(command[1:]), flush=True)
-        done = subprocess.run(command, cwd=REPO, env={**os.environ, "PYTHONUNBUFFERED": "1"}, capture_output=True,
-                              text=True)
-        tail = (done.stdout + done.stderr).strip().splitlines()[-1:] or [""]
-        print("  " + tail[0], flush=True)
-        if not metrics_file.exists():
-            return None
-    return json.loads(metrics_file.read_text())
+def _rank(declared: Sequence[Any]):
+    """Sort key: the declared values in their order, then any others in their natural order."""
+    return lambda value: (declared.index(value), value) if value in declared else (len(declared), value)
+
+
+def ablation_rows(records: Iterable[dict], axes: dict[str, list[str]]) -> list[dict]:
+    """One row per complete run (ok or failed) of ours on a generated scene: the record with `depth`, `scene`,
+    `generator_seed` and `mask` in front, ordered as the cells run (generator seed, scene, depth, mask, each in the
+    experiment's declared order `axes`). A failed run has no IoU and ATE and counts all its frames lost. Raises
+    AblationError when no run is found, two runs fall in one cell, or the runs differ in their frame count."""
+    latest: dict[str, dict] = {}
+    for record in sorted(records, key=lambda r: str(r.get("recorded_at") or "")):
+        latest[str(record.get("run_id"))] = record  # a folder and its export hold the same run: it counts once
+    rows = []
+    for record in latest.values():
+        variant = record.get("variant") or {}
+        if (record.get("status") not in ("ok", "failed") or record.get("sequence_seed") is None
+                or variant.get("method", "dy3dgs") != "dy3dgs"):
+            continue
+        rows.append({"depth": variant.get("depth"), "scene": record.get("sequence"),
+                     "generator_seed": int(record["sequence_seed"]), "mask": variant.get("mask"),
+                     "mask_iou": None, "ate_rmse_m": None, "lost_frames": None, **record})
+    if not rows:
+        raise AblationError("no complete runs with a generator seed in these records; run "
+                            f"`make ablation experiment={EXPERIMENT}` into them first")
+    frames = sorted({r["frames_in_sequence"] for r in rows if r.get("frames_in_sequence") is not None})
+    if len(frames) > 1:
+        raise AblationError(f"runs of {' and '.join(map(str, frames))} frames in one table: keep one "
+                            "configuration's runs per records folder")
+    for row in rows:  # a failed run's record has no frame counts: all of the run's frames count as lost
+        if row["lost_frames"] is None:
+            row["lost_frames"] = frames[0] if frames else 0
+    cell_of: dict[tuple, str] = {}
+    for row in rows:
+        cell = (row["depth"], row["scene"], row["generator_seed"], row["mask"])
+        if cell in cell_of:
+            raise AblationError(f"two runs in the cell depth={cell[0]} {cell[1]} seed {cell[2]} mask={cell[3]} "
+                                f"({cell_of[cell]}, {row['run_id']}): keep one configuration's runs per records "
+                                "folder")
+        cell_of[cell] = row["run_id"]
+    order = {"generator_seed": _rank([int(s) for s in axes.get("seq.seed", [])]), "scene": _rank(axes.get("seq", [])),
+             "depth": _rank(axes.get("depth", [])), "mask": _rank(list(MASKS))}
+    return sorted(rows, key=lambda r: tuple(rank(r[field]) for field, rank in order.items()))
 
 
 def _mean_std(values: list[float | None]) -> tuple[float | None, float | None, int]:
@@ -84,6 +111,7 @@ def summarise(rows: list[dict], depths: list[str], scenes: list[str]) -> tuple[l
                               else 100 * ate[0], "ate_cm_std": None if ate[1] is None else 100 * ate[1],
                               "lost_frames_mean": float(np.mean([r["lost_frames"] for r in cell])),
                               "depth_map_median_rel_error": agree[0], "psnr_static_heldout": psnr[0],
+                              # the records' `seed` (the run seed, 0 in this sweep), as the committed table has it
                               "seeds": ";".join(str(r["seed"]) for r in cell)})
     lines = []
     for depth in depths:
@@ -103,51 +131,52 @@ def summarise(rows: list[dict], depths: list[str], scenes: list[str]) -> tuple[l
     return table, "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--depth", nargs="+", default=["learned"])
-    parser.add_argument("--scenes", nargs="+", default=["synth_walking", "synth_balloon", "synth_box"])
-    parser.add_argument("--seeds", nargs="+", type=int, default=[100, 101, 102])
-    parser.add_argument("--masks", nargs="+", default=list(MASKS))
-    parser.add_argument("--frames", type=int, default=150)
-    parser.add_argument("--runs", default=str(REPO / "outputs" / "depth_mask_ablation"))
-    parser.add_argument("--out", default=str(REPO / "results" / "depth_network"))
-    parser.add_argument("--no-run", action="store_true", help="only summarise the cells already run")
-    parser.add_argument("overrides", nargs="*", help="extra bench.py overrides for every run")
-    args = parser.parse_args(argv)
-    root = Path(args.runs)
-    rows = []
-    # seeds outermost: a sweep cut short still has every scene and mask for its first seeds
-    for seed in args.seeds:
-        for scene in args.scenes:
-            for depth in args.depth:
-                for mask in args.masks:
-                    done = (cell_dir(root, depth, scene, seed, mask) / "metrics.json").exists()
-                    if args.no_run and not done:
-                        continue
-                    m = run_cell(root, root / "records", depth, scene, seed, mask, args.frames, args.overrides)
-                    if m is None:
-                        rows.append({"depth": depth, "scene": scene, "seed": seed, "mask": mask, "status": "crashed",
-                                     "mask_iou": None, "ate_rmse_m": None, "lost_frames": args.frames})
-                        continue
-                    rows.append({"depth": depth, "scene": scene, "seed": seed, "mask": mask, **m})
-    table, markdown = summarise(rows, args.depth, args.scenes)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / "mask_ablation.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(table[0]))
-        writer.writeheader()
-        writer.writerows(table)
-    command = "python -m dy3dgs.depth.mask_ablation " + " ".join(
-        a for a in (argv if argv is not None else sys.argv[1:]) if a != "--no-run")
+def write_tables(rows: list[dict], axes: dict[str, list[str]], out: Path, command: str) -> str:
+    """Write `out/mask_ablation.csv` and `out/mask_ablation.md` from ablation_rows() (`command`: what wrote them,
+    for the header); returns the tables' Markdown."""
+    from dy3dgs.report.records import write_text_atomic
+
+    depths = sorted({r["depth"] for r in rows}, key=_rank(axes.get("depth", [])))
+    scenes = sorted({r["scene"] for r in rows}, key=_rank(axes.get("seq", [])))
+    table, markdown = summarise(rows, depths, scenes)
+    buffer = io.StringIO(newline="")
+    writer = csv.DictWriter(buffer, fieldnames=list(table[0]))
+    writer.writeheader()
+    writer.writerows(table)
+    write_text_atomic(out / "mask_ablation.csv", buffer.getvalue())
+    frames = next((r["frames_in_sequence"] for r in rows if r.get("frames_in_sequence") is not None), "?")
+    seeds = sorted({r["generator_seed"] for r in rows})
     header = (f"# Masks with a network depth: IoU and ATE over held-out generator seeds\n\nGenerated by `{command}` "
-              f"(dy3dgs/depth/mask_ablation.py); {args.frames} frames per run, monocular, default settings "
-              f"otherwise (mapping on). Means ± standard deviation over the seeds run of {', '.join(map(str, args.seeds))} "
-              f"(the runs column counts them).\n\n")
-    if args.no_run:
-        header += ("Summarised with `--no-run` from the cells already run (each by an invocation of this script, "
-                   "e.g. with `--masks fused --seeds 100` for a subset); a cell not in the table was not run.\n\n")
-    (out / "mask_ablation.md").write_text(header + markdown)
+              f"(dy3dgs/depth/mask_ablation.py) from the runs of `make ablation experiment={EXPERIMENT}` "
+              f"(conf/experiment/{EXPERIMENT}.yaml); {frames} frames per run, monocular, default settings otherwise "
+              f"(mapping on). Means ± standard deviation over the seeds run of {', '.join(map(str, seeds))} (the runs "
+              "column counts them).\n\nA cell not in the table was not run (a sweep can run a subset of the cells, "
+              "e.g. `OVERRIDES=\"depth=map mask=fused seq.seed=100\"`).\n\n")
+    write_text_atomic(out / "mask_ablation.md", header + markdown)
+    return markdown
+
+
+def main(argv: list[str] | None = None) -> int:
+    from dy3dgs.report.records import raw_records
+    from dy3dgs.sweep import REPO, experiment_params
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("records", nargs="+", help="records folders (or .jsonl exports) of the sweep's runs")
+    parser.add_argument("--out", default=str(REPO / "results" / "depth_network"))
+    args = parser.parse_args(argv)
+    missing = [s for s in args.records if not Path(s).exists()]
+    if missing:
+        print(f"error: {missing[0]} does not exist; pass the records_dir the sweep wrote to "
+              f"(DY3DGS_RECORDS=records/{EXPERIMENT} make ablation experiment={EXPERIMENT})", file=sys.stderr)
+        return 2
+    try:
+        axes = experiment_params(EXPERIMENT)
+        rows = ablation_rows(raw_records(*args.records), axes)
+        command = "python -m dy3dgs.depth.mask_ablation " + " ".join(argv if argv is not None else sys.argv[1:])
+        markdown = write_tables(rows, axes, Path(args.out), command)
+    except Dy3dgsError as exc:  # no runs, two in a cell, an unreadable export, an unknown experiment
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     print(markdown)
     return 0
 

@@ -233,7 +233,9 @@ for a descheduled thread), which is why the tracker's process setting (the mappe
 ![loss curves](loss_curves.png)
 
 The masks and the tracking with this depth (`depth=learned`, mask IoU and ATE over held-out seeds):
-[mask_ablation.md](mask_ablation.md), written by `python -m dy3dgs.depth.mask_ablation`.
+[mask_ablation.md](mask_ablation.md): the runs of `DY3DGS_RECORDS=records/depth_mask_ablation make ablation
+experiment=depth_mask_ablation` (conf/experiment/depth_mask_ablation.yaml), the table written from their records by
+`python -m dy3dgs.depth.mask_ablation records/depth_mask_ablation`.
 """
 
 
