@@ -1,21 +1,29 @@
 """Map quality in full runs (estimated poses and masks, monocular default): loss=paper vs loss=uniform.
 
-For each scene and generator seed it runs `bench.py` twice (loss=paper, loss=uniform; everything else default,
-300 frames) unless the run folder already holds a finished metrics.json, then writes
+The runs are the cells of conf/experiment/full_runs.yaml (each scene and generator seed with loss=paper and
+loss=uniform, 300 frames, everything else default), run by the project's sweep into one records folder per
+configuration. This reads their records and writes
 
   <out>/<name>.json   every run's image metrics (static PSNR / SSIM on keyframes and on held-out frames),
                       ATE, mapping ms per keyframe, FPS, and the paper - uniform gains
-  <out>/<name>.md     the same as a table, with the commands
+  <out>/<name>.md     the same as a table, with each run's command
   <out>/<name>_<scene>_s<seed>.png   the ghosting figure: the same held-out frames rendered from both maps
                       (each at its own run's estimated pose), beside the input with the dynamic mask drawn
 
-The figures are rendered from the runs' exported maps (map.ply) and trajectories (trajectory.txt); the scores in
-the tables are the runs' own metrics.json. Ground truth is read only for scoring: the mask that decides which
-pixels count, and nothing else.
+A run whose record has no map outputs (no `gaussians`: it ran with `mapping.enabled=false`) is the tracking-only
+run of its scene and seed: its end-to-end FPS goes beside the loss=paper run's ("speed"). Every run of the folder
+must be complete and ok, one per cell. The figures are rendered from the runs' exported maps (map.ply) and
+trajectories (trajectory.txt), so they need the run folders on this machine (else `--no-figures`); the scores in
+the tables are the runs' own records. Ground truth is read only for scoring: the mask that decides which pixels
+count, and nothing else.
 
 Run from the repository root:
-  python results/mapping/make_full_runs.py --seeds 10 --work /tmp/m13/full      # tuning seed
-  python results/mapping/make_full_runs.py --seeds 0 1 2 --name full_runs       # the reported seeds
+  DY3DGS_RECORDS=records/full_runs_tuning make ablation experiment=full_runs                       # seed 10
+  DY3DGS_RECORDS=records/full_runs_tuning make ablation experiment=full_runs \\
+      OVERRIDES="seq=synth_walking loss=paper mapping.enabled=false save_figures=false"           # tracking only
+  python results/mapping/make_full_runs.py records/full_runs_tuning --name full_runs_tuning
+  DY3DGS_RECORDS=records/full_runs make ablation experiment=full_runs OVERRIDES=seq.seed=0,1,2     # reported seeds
+  python results/mapping/make_full_runs.py records/full_runs --name full_runs
 """
 
 from __future__ import annotations
@@ -23,30 +31,96 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from dy3dgs.errors import Dy3dgsError
+
 REPO = Path(__file__).resolve().parents[2]
-SCENES = ("walking", "balloon", "box")
+EXPERIMENT = "full_runs"
 KEYS = ("psnr_static", "ssim_static", "psnr_static_heldout", "ssim_static_heldout", "heldout_views",
         "ate_rmse_m", "mapping_ms_per_kf", "tracking_fps", "fps_end_to_end", "keyframes", "optimised_keyframes",
         "gaussians", "wall_s")
+# The experiment's axes: what tells the cells apart, not a setting shared by its runs.
+AXES = ("seq", "seq.seed", "loss")
 
 
-def command(scene: str, seed: int, loss: str, frames: int, run_dir: Path, records: Path, extra: list[str]) -> list:
-    return [sys.executable, "bench.py", f"seq=synth_{scene}", f"seq.seed={seed}", f"seq.frames={frames}",
-            f"loss={loss}", "save_figures=true", f"hydra.run.dir={run_dir}", f"records_dir={records}", *extra]
+class FullRunsError(Dy3dgsError):
+    """The records cannot make the full-runs table (none, a run not ok, two runs in one cell)."""
 
 
-def ensure_run(cmd: list, run_dir: Path) -> dict:
-    metrics = run_dir / "metrics.json"
-    if not (metrics.exists() and json.loads(metrics.read_text()).get("status") == "ok"):
-        print(" ".join(cmd[1:]), flush=True)
-        subprocess.run(cmd, cwd=REPO, check=True)
-    return json.loads(metrics.read_text())
+def _rank(declared):
+    """Sort key: the declared values in their order, then any others in their natural order."""
+    return lambda value: (declared.index(value), value) if value in declared else (len(declared), value)
+
+
+def scene_of(record: dict) -> str:
+    """The scene of a generated sequence's run: synth_walking -> walking."""
+    return str(record.get("sequence", "")).removeprefix("synth_")
+
+
+def load_runs(records, axes: dict[str, list[str]]) -> tuple[dict, dict]:
+    """({(scene, seed, loss): record} of the runs with a map, {(scene, seed): record} of the tracking-only runs),
+    each in the experiment's declared order (scene, seed, loss). Raises FullRunsError when there is no run, a run is
+    not ok, two runs fall in one cell, or the runs differ in their frame count."""
+    latest: dict[str, dict] = {}
+    for record in sorted(records, key=lambda r: str(r.get("recorded_at") or "")):
+        latest[str(record.get("run_id"))] = record  # a folder and its export hold the same run: it counts once
+    mapped, tracking = {}, {}
+    for record in latest.values():
+        if (record.get("variant") or {}).get("method", "dy3dgs") != "dy3dgs":
+            continue
+        scene, seed = scene_of(record), record.get("sequence_seed")
+        loss = (record.get("variant") or {}).get("loss")
+        if record.get("status") != "ok":
+            raise FullRunsError(f"run {record.get('run_id')} ({scene} seed {seed} loss={loss}) is "
+                                f"{record.get('status')}: {record.get('error') or 'not complete'}; run the sweep "
+                                "again, or leave its record out")
+        key, runs = ((scene, seed, loss), mapped) if "gaussians" in record else ((scene, seed), tracking)
+        if key in runs:
+            raise FullRunsError(f"two runs in the cell {' '.join(map(str, key))} ({runs[key]['run_id']}, "
+                                f"{record['run_id']}): keep one configuration's runs per records folder")
+        runs[key] = record
+    if not mapped:
+        raise FullRunsError(f"no complete runs with a map in these records; run `make ablation experiment="
+                            f"{EXPERIMENT}` into them first")
+    frames = sorted({r.get("frames_in_sequence") for r in [*mapped.values(), *tracking.values()]}, key=str)
+    if len(frames) > 1:
+        raise FullRunsError(f"runs of {' and '.join(map(str, frames))} frames in one table: keep one "
+                            "configuration's runs per records folder")
+    scenes = _rank([s.removeprefix("synth_") for s in axes.get("seq", [])])
+    seeds = _rank([int(s) for s in axes.get("seq.seed", [])])
+    losses = _rank(axes.get("loss", []))
+    mapped = dict(sorted(mapped.items(), key=lambda kv: (scenes(kv[0][0]), seeds(kv[0][1]), losses(kv[0][2]))))
+    tracking = dict(sorted(tracking.items(), key=lambda kv: (scenes(kv[0][0]), seeds(kv[0][1]))))
+    return mapped, tracking
+
+
+def run_overrides(record: dict) -> list[str] | None:
+    """The run's command-line overrides as Hydra recorded them in its folder (.hydra/overrides.yaml), or None when
+    the folder is not on this machine."""
+    import yaml
+
+    path = Path(str(record.get("run_dir", ""))) / ".hydra" / "overrides.yaml"
+    if not record.get("run_dir") or not path.is_file():
+        return None
+    return [str(o) for o in yaml.safe_load(path.read_text(encoding="utf-8")) or []]
+
+
+def shared_overrides(runs: list[dict]) -> list[str]:
+    """The overrides every run had besides the experiment, its axes and the settings that change no result (records_dir,
+    save_figures, ...): what the configuration changed from the experiment's (e.g. mapping=low); [] when a run folder
+    is not here to say."""
+    lists = [run_overrides(r) for r in runs]
+    if not lists or any(o is None for o in lists):
+        return []
+    from dy3dgs.pipeline import NON_IDENTITY_KEYS
+
+    shared = [o for o in lists[0] if all(o in other for other in lists[1:])]
+    return [o for o in shared if not o.startswith("+experiment=")
+            and o.split("=", 1)[0] not in (*AXES, *NON_IDENTITY_KEYS)]
 
 
 def figure(path: Path, scene: str, seed: int, frames: int, runs: dict[str, Path], metrics: dict[str, dict],
@@ -133,87 +207,107 @@ def table(rows: list[dict], commands: list[str]) -> str:
                      f"{100 * m['ate_rmse_m']:.2f} | {m['mapping_ms_per_kf']:.0f} | "
                      f"{m['optimised_keyframes']} / {m['keyframes']} | {m['gaussians']} | "
                      f"{m['tracking_fps']:.2f} | {m['fps_end_to_end']:.2f} |")
-    return "\n".join(lines + ["", "Commands (one per run; the script runs them when a run folder has no metrics):",
+    return "\n".join(lines + ["", "Commands (one per run: its overrides as Hydra recorded them in its run folder; "
+                                  "`python bench.py` with them runs that cell alone):",
                               "", *[f"    {c}" for c in commands], ""])
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--scenes", nargs="+", default=list(SCENES))
-    parser.add_argument("--seeds", nargs="+", type=int, default=[10])
-    parser.add_argument("--frames", type=int, default=300)
-    parser.add_argument("--losses", nargs="+", default=["paper", "uniform"])
-    parser.add_argument("--work", default="/tmp/dy3dgs_full_runs", help="run folders <work>/<scene>_<seed>_<loss>")
-    parser.add_argument("--out", default=str(REPO / "results" / "mapping"))
-    parser.add_argument("--name", default="full_runs_tuning")
-    parser.add_argument("--no-figures", action="store_true")
-    parser.add_argument("--tracking-only", nargs="*", default=[], metavar="SCENE",
-                        help="also run these scenes with mapping.enabled=false (same seeds) and report the paper "
-                             "run's end-to-end FPS over that run's (mapping keeping up or not)")
-    parser.add_argument("extra", nargs="*", help="further bench.py overrides for every run (key=value)")
-    args = parser.parse_args()
-    work, out = Path(args.work), Path(args.out)
-    rows, commands, figures = [], [], {}
-    for scene in args.scenes:
-        for seed in args.seeds:
-            runs, metrics = {}, {}
-            for loss in args.losses:
-                run_dir = work / f"{scene}_{seed}_{loss}"
-                cmd = command(scene, seed, loss, args.frames, run_dir, work / "records", args.extra)
-                commands.append(" ".join(["python", *cmd[1:]]))
-                metrics[loss] = ensure_run(cmd, run_dir)
-                runs[loss] = run_dir
-                rows.append({"scene": scene, "seed": seed, "loss": loss,
-                             "metrics": {k: metrics[loss].get(k) for k in KEYS}})
-            if not args.no_figures and {"paper", "uniform"} <= set(runs):
-                path = out / f"{args.name}_{scene}_s{seed}.png"
-                figures[f"{scene}_s{seed}"] = {"path": path.name, "frames": figure(
-                    path, scene, seed, args.frames, {k: runs[k] for k in ("paper", "uniform")}, metrics)}
+def summary(mapped: dict, tracking: dict) -> dict:
+    """The JSON record of load_runs()'s runs, less the figures: rows, paper - uniform gains, the speed of the
+    tracking-only runs beside the mapped ones, the runs' commands, the overrides they shared."""
+    rows = [{"scene": scene, "seed": seed, "loss": loss, "metrics": {k: r.get(k) for k in KEYS}}
+            for (scene, seed, loss), r in mapped.items()]
     gains = {}
-    for scene in args.scenes:
-        for seed in args.seeds:
-            by = {r["loss"]: r["metrics"] for r in rows if r["scene"] == scene and r["seed"] == seed}
-            if {"paper", "uniform"} <= set(by):
-                gains[f"{scene}_s{seed}"] = {
-                    "psnr_gain_db_heldout": by["paper"]["psnr_static_heldout"] - by["uniform"]["psnr_static_heldout"],
-                    "psnr_gain_db_keyframes": by["paper"]["psnr_static"] - by["uniform"]["psnr_static"]}
+    for scene, seed in dict.fromkeys((scene, seed) for scene, seed, _ in mapped):
+        by = {r["loss"]: r["metrics"] for r in rows if r["scene"] == scene and r["seed"] == seed}
+        if {"paper", "uniform"} <= set(by):
+            gains[f"{scene}_s{seed}"] = {
+                "psnr_gain_db_heldout": by["paper"]["psnr_static_heldout"] - by["uniform"]["psnr_static_heldout"],
+                "psnr_gain_db_keyframes": by["paper"]["psnr_static"] - by["uniform"]["psnr_static"]}
     speed = {}
-    for scene in args.tracking_only:
-        for seed in args.seeds:
-            run_dir = work / f"{scene}_{seed}_tracking_only"
-            cmd = command(scene, seed, "paper", args.frames, run_dir, work / "records",
-                          [*args.extra, "mapping.enabled=false", "save_figures=false"])
-            commands.append(" ".join(["python", *cmd[1:]]))
-            alone = ensure_run(cmd, run_dir)
-            mapped = next(r["metrics"] for r in rows if (r["scene"], r["seed"], r["loss"]) == (scene, seed, "paper"))
-            speed[f"{scene}_s{seed}"] = {
-                "fps_end_to_end_mapping": mapped["fps_end_to_end"], "fps_end_to_end_tracking_only":
-                alone["fps_end_to_end"], "ratio": mapped["fps_end_to_end"] / alone["fps_end_to_end"],
-                "ratio_within_run": mapped["fps_end_to_end"] / mapped["tracking_fps"],
-                "note": "runs one after the other on the shared machine, not at once: the ratio carries the "
-                        "load's drift between them"}
-    from dy3dgs.report.records import provenance
+    for (scene, seed), alone in tracking.items():
+        if (scene, seed, "paper") not in mapped:
+            raise FullRunsError(f"the tracking-only run of {scene} seed {seed} has no loss=paper run with a map "
+                                "beside it in these records")
+        mapped_run = mapped[(scene, seed, "paper")]
+        speed[f"{scene}_s{seed}"] = {
+            "fps_end_to_end_mapping": mapped_run["fps_end_to_end"], "fps_end_to_end_tracking_only":
+            alone["fps_end_to_end"], "ratio": mapped_run["fps_end_to_end"] / alone["fps_end_to_end"],
+            "ratio_within_run": mapped_run["fps_end_to_end"] / mapped_run["tracking_fps"],
+            "note": "runs one after the other on the shared machine, not at once: the ratio carries the "
+                    "load's drift between them"}
+    runs = [*mapped.values(), *tracking.values()]
+    commands = [" ".join(["python", "bench.py", *o]) for o in map(run_overrides, runs) if o is not None]
+    frames = next(iter(mapped.values())).get("frames_in_sequence")
+    return {"what": "full runs, monocular default (estimated poses and masks), loss=paper vs loss=uniform",
+            "frames": frames, "extra_overrides": shared_overrides(list(mapped.values())), "rows": rows,
+            "gains": gains, "figures": {}, "speed": speed, "commands": commands}
 
-    record = {"what": "full runs, monocular default (estimated poses and masks), loss=paper vs loss=uniform",
-              "frames": args.frames, "extra_overrides": args.extra, "rows": rows, "gains": gains,
-              "figures": figures, "speed": speed, "commands": commands, "load_average_1min_at_write": os.getloadavg()[0],
-              **provenance()}
-    out.mkdir(parents=True, exist_ok=True)
-    (out / f"{args.name}.json").write_text(json.dumps(record, indent=2) + "\n")
-    md = [f"# {record['what']}", "", "Written by `python results/mapping/make_full_runs.py "
-          f"{' '.join(sys.argv[1:])}`.",
+
+def write_summary(record: dict, out: Path, name: str, command: str) -> str:
+    """Write `out/<name>.json` and `out/<name>.md` from summary()'s record (figures added); returns the Markdown."""
+    from dy3dgs.report.records import provenance, write_text_atomic
+
+    record = {**record, "load_average_1min_at_write": os.getloadavg()[0], **provenance()}
+    write_text_atomic(out / f"{name}.json", json.dumps(record, indent=2) + "\n")
+    overrides = f" with {' '.join(record['extra_overrides'])}" if record["extra_overrides"] else ""
+    md = [f"# {record['what']}", "", f"Written by `{command}` from the runs of `make ablation experiment="
+          f"{EXPERIMENT}`{overrides} (conf/experiment/{EXPERIMENT}.yaml).",
           "Static PSNR/SSIM at the frames' resolution on ground-truth static pixels; held-out = 30 non-keyframe "
-          "frames rendered at their estimated poses.", "", table(rows, commands), "## paper - uniform", ""]
+          "frames rendered at their estimated poses.", "", table(record["rows"], record["commands"]),
+          "## paper - uniform", ""]
     md += [f"- {k}: held-out {v['psnr_gain_db_heldout']:+.2f} dB, keyframes {v['psnr_gain_db_keyframes']:+.2f} dB"
-           for k, v in gains.items()]
+           for k, v in record["gains"].items()]
     md += ["", "## End-to-end FPS with mapping against tracking only", ""]
     md += [f"- {k}: {v['fps_end_to_end_mapping']:.2f} FPS with mapping, {v['fps_end_to_end_tracking_only']:.2f} "
            f"FPS with mapping.enabled=false: ratio {v['ratio']:.2f} (end-to-end / tracking within the mapped run "
-           f"{v['ratio_within_run']:.2f})" for k, v in speed.items()]
-    md += ["", "Figures: " + ", ".join(f"`{v['path']}` (frames {v['frames']})" for v in figures.values()), ""]
-    (out / f"{args.name}.md").write_text("\n".join(md))
-    print("\n".join(md))
+           f"{v['ratio_within_run']:.2f})" for k, v in record["speed"].items()]
+    md += ["", "Figures: " + ", ".join(f"`{v['path']}` (frames {v['frames']})" for v in record["figures"].values()),
+           ""]
+    write_text_atomic(out / f"{name}.md", "\n".join(md))
+    return "\n".join(md)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from dy3dgs.report.records import raw_records
+    from dy3dgs.sweep import experiment_params
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("records", nargs="+", help="records folders (or .jsonl exports) of one configuration's runs")
+    parser.add_argument("--out", default=str(REPO / "results" / "mapping"))
+    parser.add_argument("--name", default="full_runs_tuning")
+    parser.add_argument("--no-figures", action="store_true", help="tables only (the run folders are not needed)")
+    args = parser.parse_args(argv)
+    missing = [s for s in args.records if not Path(s).exists()]
+    if missing:
+        print(f"error: {missing[0]} does not exist; pass the records_dir the sweep wrote to "
+              f"(DY3DGS_RECORDS=records/NAME make ablation experiment={EXPERIMENT})", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    try:
+        mapped, tracking = load_runs(raw_records(*args.records), experiment_params(EXPERIMENT))
+        record = summary(mapped, tracking)
+        for scene, seed in dict.fromkeys((scene, seed) for scene, seed, _ in mapped):
+            runs = {loss: mapped.get((scene, seed, loss)) for loss in ("paper", "uniform")}
+            if args.no_figures or None in runs.values():
+                continue
+            folders = {loss: Path(str(r.get("run_dir", ""))) for loss, r in runs.items()}
+            absent = [f for f in folders.values() if not (f / "map.ply").is_file()]
+            if absent:
+                raise FullRunsError(f"{absent[0]} has no map.ply (the run folder is not on this machine?): the "
+                                    "figures are drawn from the maps; pass --no-figures for the tables alone")
+            path = out / f"{args.name}_{scene}_s{seed}.png"
+            out.mkdir(parents=True, exist_ok=True)
+            record["figures"][f"{scene}_s{seed}"] = {"path": path.name, "frames": figure(
+                path, scene, seed, record["frames"], folders, runs)}
+        command = " ".join(["python results/mapping/make_full_runs.py",
+                            *(argv if argv is not None else sys.argv[1:])])
+        print(write_summary(record, out, args.name, command))
+    except Dy3dgsError as exc:  # no runs, a run not ok, two in a cell, an unreadable export
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
