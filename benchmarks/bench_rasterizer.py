@@ -21,6 +21,23 @@ WIDTH, HEIGHT, GAUSSIANS = 320, 240, 20_000
 ROUNDS = {"torch": 2, "cpu": 10}  # the torch reference takes seconds per step
 
 
+def fwd_bwd_step(renderer, width: int = WIDTH, height: int = HEIGHT, gaussians: int = GAUSSIANS, cameras: int = 1):
+    """The timed step: `renderer` forward (RGB+D) and backward of the L1 loss to a fixed random target image, on
+    `random_scene(gaussians, width, height, cameras, pixel_size=(0.5, 3.0), seed=0)`. -> the step, a callable that
+    returns its rendered images (detached). results/mapping/make_rasterizer_isa.py times it too."""
+    scene = random_scene(gaussians, width, height, cameras=cameras, pixel_size=(0.5, 3.0), seed=0).requires_grad_()
+    target = torch.rand(cameras, height, width, 4, generator=torch.Generator().manual_seed(1))
+
+    def step():
+        image, alphas, _ = renderer.rasterize(*scene.args(), render_mode="RGB+D")
+        ((image - target).abs().mean() + alphas.mean()).backward()
+        for tensor in scene.parameters().values():
+            tensor.grad = None
+        return image.detach()
+
+    return step
+
+
 @pytest.fixture(scope="module")
 def medians():
     found: dict[str, float] = {}
@@ -40,17 +57,7 @@ def test_rasterizer_fwd_bwd(benchmark, backend, medians):
             warnings.simplefilter("ignore")
             if not renderer.compiled:
                 pytest.skip("the C++ rasterizer could not be built here; cpu would only time the torch fallback")
-    scene = random_scene(GAUSSIANS, WIDTH, HEIGHT, pixel_size=(0.5, 3.0), seed=0).requires_grad_()
-    target = torch.rand(1, HEIGHT, WIDTH, 4, generator=torch.Generator().manual_seed(1))
-
-    def step():
-        image, alphas, _ = renderer.rasterize(*scene.args(), render_mode="RGB+D")
-        loss = (image - target).abs().mean() + alphas.mean()
-        loss.backward()
-        for tensor in scene.parameters().values():
-            tensor.grad = None
-        return loss
-
+    step = fwd_bwd_step(renderer)
     if backend == "cpu":
         step()  # first call builds or loads the kernel
     benchmark.pedantic(step, rounds=ROUNDS[backend], iterations=1)
@@ -67,14 +74,6 @@ def test_rasterizer_mapping_step_cpu(benchmark, gaussians):
         warnings.simplefilter("ignore")
         if not renderer.compiled:
             pytest.skip("the C++ rasterizer could not be built here")
-    scene = random_scene(gaussians, 160, 120, cameras=2, pixel_size=(0.5, 3.0), seed=0).requires_grad_()
-    target = torch.rand(2, 120, 160, 4, generator=torch.Generator().manual_seed(1))
-
-    def step():
-        image, alphas, _ = renderer.rasterize(*scene.args(), render_mode="RGB+D")
-        ((image - target).abs().mean() + alphas.mean()).backward()
-        for tensor in scene.parameters().values():
-            tensor.grad = None
-
+    step = fwd_bwd_step(renderer, 160, 120, gaussians, cameras=2)
     step()
     benchmark.pedantic(step, rounds=10, iterations=1)

@@ -3,7 +3,8 @@ cpu_renderer.py, isa_flags), forward + backward at 320x240 with 20k Gaussians an
 
 The two builds register the same torch ops, so each runs in its own process; the processes alternate
 (baseline, avx2, baseline, avx2, ...) so a change of the shared machine's load hits both alike. Also checks that
-both builds render the same image (max abs difference). torch threads = 1, as the mapper runs.
+both builds render the same image (max abs difference). torch threads = 1, as the mapper runs. The timed step is
+benchmarks/bench_rasterizer.py's (`fwd_bwd_step`), on two cameras.
 
 Run from the repository root:  python results/mapping/make_rasterizer_isa.py [--pairs 3]
 Writes results/mapping/rasterizer_isa.json.
@@ -22,21 +23,17 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 
+# One process: one build of the rasterizer (DY3DGS_RASTER_ISA), timed on benchmarks/bench_rasterizer.py's step.
+# argv: steps, where to save the rendered images, the benchmarks folder.
 CHILD = r"""
-import os, sys, time, statistics, torch
+import sys, time, statistics, torch
 torch.set_num_threads(1)
+sys.path.insert(0, sys.argv[3])
+from bench_rasterizer import GAUSSIANS, HEIGHT, WIDTH, fwd_bwd_step
 from dy3dgs.mapping.render import cpu_renderer
-from dy3dgs.mapping.render.scenes import random_scene
 r = cpu_renderer.CpuRenderer()
 assert r.compiled, "the C++ rasterizer did not build"
-scene = random_scene(20000, 320, 240, cameras=2, pixel_size=(0.5, 3.0), seed=0).requires_grad_()
-target = torch.rand(2, 240, 320, 4, generator=torch.Generator().manual_seed(1))
-def step():
-    image, alphas, _ = r.rasterize(*scene.args(), render_mode="RGB+D")
-    ((image - target).abs().mean() + alphas.mean()).backward()
-    for t in scene.parameters().values():
-        t.grad = None
-    return image.detach()
+step = fwd_bwd_step(r, WIDTH, HEIGHT, GAUSSIANS, cameras=2)
 step()
 times = []
 for _ in range(int(sys.argv[1])):
@@ -63,7 +60,8 @@ def main() -> None:
             for isa in runs:
                 env = dict(os.environ, DY3DGS_RASTER_ISA="baseline" if isa == "baseline" else "auto")
                 image = Path(tmp) / f"{isa}.pt"
-                out = subprocess.run([sys.executable, "-c", CHILD, str(args.steps), str(image)], cwd=REPO,
+                out = subprocess.run([sys.executable, "-c", CHILD, str(args.steps), str(image),
+                                      str(REPO / "benchmarks")], cwd=REPO,
                                      env=env, check=True, capture_output=True, text=True).stdout.split()
                 runs[isa].append(float(out[-2]))
                 names[isa] = out[-1]
