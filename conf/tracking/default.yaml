@@ -1,9 +1,10 @@
 # Tracker settings (keyword arguments of dy3dgs.tracking.tracker.Tracker).
 keyframe_every: 10          # frames between keyframes (>= 1)
-ba_window: 4                # keyframes in the local bundle adjustment (>= 2; the oldest is held fixed)
+ba_window: 7                # keyframes in the local bundle adjustment (>= 2; the oldest is held fixed; 4 = the paper's
+                            # minimum: 7 measured better over tuning seeds 10-13, walking 4.06 -> 2.11 cm mean)
 bundle_adjustment: true     # run local bundle adjustment at keyframes
 ba_iterations: 10           # solver evaluations per bundle adjustment
-ba_max_points: 600          # map points per bundle adjustment (random subset)
+ba_max_points: 1200         # map points per bundle adjustment (random subset; 600 with the 4-window)
 ba_huber_px: 1.5            # Huber corner of the bundle adjustment (px)
 ba_anchor_px_per_m: 50.0    # RGB-D: prior pulling BA points to their sensor depth (px per metre)
 ba_birth_anchors: true      # BA also holds fixed the older keyframes where the window's points were first seen
@@ -25,7 +26,8 @@ use_map_tracks: true        # pose from static map points + flow-chained tracks 
 triangulation_min_deg: 1.0  # smallest triangulation angle of a new monocular map point (degrees)
 init_motion_px: 0.0         # two-view init: drop points off their track by > this px in a frame in between (0 = off; 3 = tried)
 init_still_after: 10        # monocular: no two-view start after this many frames and ...
-init_still_px: 0.5          # ... tracks moved < this beyond the camera's turn (px): start from unit-depth points (0 = never)
+init_still_px: 1.5          # ... the tracks moved < this (px, median; a still camera) or ...
+init_turn_px: 0.15          # ... a pure rotation explains them to this (px; a turning camera): unit-depth start
 reacquire_below: 0          # monocular: below this many tracked map points, re-find map points whose tracks died (0 = off;
                             # 200 measured neutral on ATE over the tuning seeds, but it avoids re-initialisations)
 triangulate_every_frame: false  # monocular: triangulate new points every frame, not only at keyframes

@@ -57,10 +57,10 @@ class LocalMapConfig:
 
     keyframe_every: int = 10
     min_map_points: int = 80
-    ba_window: int = 4
+    ba_window: int = 7
     bundle_adjustment: bool = True
     ba_iterations: int = 10
-    ba_max_points: int = 600
+    ba_max_points: int = 1200
     ba_huber_px: float = 1.5
     ba_anchor_px_per_m: float = 50.0
     ba_fixed_monocular: int = 1
@@ -76,9 +76,9 @@ class InitialisationConfig:
 
     init_min_flow_px, init_min_parallax_deg: the two-view initialisation waits for this median track motion (px)
     and triangulation angle (deg); init_motion_px: drop new points off their track by more than this in a frame in
-    between (movers along their epipolar line; 0 = off); init_still_after, init_still_px: after this many frames
-    without a two-view start, a camera whose tracks moved less than init_still_px (px, median) beyond what its
-    rotation explains starts the map from unit-depth points instead (a still or only turning camera; 0 = never);
+    between (movers along their epipolar line; 0 = off); init_still_after, init_still_px, init_turn_px: after this
+    many frames without a two-view start, a camera whose tracks moved less than init_still_px (px, median), or
+    that a pure rotation explains to init_turn_px, starts the map from unit-depth points instead (0 = never);
     reinit_after: consecutive lost frames before the map is
     rebuilt."""
 
@@ -86,7 +86,8 @@ class InitialisationConfig:
     init_min_parallax_deg: float = 1.0
     init_motion_px: float = 0.0
     init_still_after: int = 10
-    init_still_px: float = 0.5
+    init_still_px: float = 1.5
+    init_turn_px: float = 0.15
     reinit_after: int = 3
 
 
@@ -123,7 +124,7 @@ class TrackerConfig:
     def validate(self) -> None:
         fe, lm = self.front_end, self.local_map
         if lm.ba_window < 2:
-            raise ConfigError(f"tracking.ba_window={lm.ba_window} must be >= 2 keyframes (4 by default)")
+            raise ConfigError(f"tracking.ba_window={lm.ba_window} must be >= 2 keyframes (7 by default)")
         if fe.process_width < 16 or (fe.process_height is not None and fe.process_height < 16):
             raise ConfigError(f"tracking.process_width/height={fe.process_width}x{fe.process_height} must be "
                               ">= 16 px")

@@ -7,7 +7,8 @@ depth is `init_scale` (1 at the very start, the old map's median depth after a r
 map keeps roughly the old scale). The frames between the two views are re-posed by PnP on the new points.
 
 A camera that stays still (or only turns) never gives two views that parallax: after `init_still_after` frames,
-if its rotation explains the tracks' motion to within `init_still_px`, the map starts from unit-depth points
+if the tracks moved less than `init_still_px` or a pure rotation explains them to `init_turn_px`, the map
+starts from unit-depth points
 (`constant_depth_start`) and the bundle adjustment fixes depths once the camera moves.
 """
 
@@ -20,6 +21,32 @@ from dy3dgs.tracking.config import InitialisationConfig
 from dy3dgs.tracking.local_map import LocalMap
 from dy3dgs.tracking.pose_base import reprojection, solve_pnp_robust
 from dy3dgs.tracking.two_view import TwoViewResult, two_view_initialise
+
+
+def rotation_only_residual_px(uv0: np.ndarray, uv1: np.ndarray, K: np.ndarray) -> float:
+    """How far (px, median) the tracks moved beyond what a pure rotation of the camera explains.
+
+    (n, 2) pixels in two views, 3x3 K -> the median distance of uv1 from the rotated uv0 under the best rotation
+    R (b1 ~ R b0 over the unit bearings, Kabsch), fitted on the half of the tracks that moved least and refitted
+    twice on the half it explains best, so that movers do not bend it. A still or only turning camera gives a
+    fraction of a pixel; a translating one its parallax."""
+    K_inv = np.linalg.inv(K)
+
+    def bearings(uv):
+        b = np.column_stack([uv, np.ones(len(uv))]) @ K_inv.T
+        return b / np.linalg.norm(b, axis=1, keepdims=True)
+
+    b0, b1 = bearings(uv0), bearings(uv1)
+    residual = np.linalg.norm(uv1 - uv0, axis=1)  # the still camera's residual: movers are the ones it leaves
+    use = residual <= np.median(residual)
+    for _ in range(3):  # two refits: measured enough for 30 % movers of 8 px
+        U, _, Vt = np.linalg.svd(b1[use].T @ b0[use])
+        R = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt  # argmin sum |b1 - R b0|^2
+        turned = b0 @ R.T
+        uv = turned[:, :2] / turned[:, 2:] @ K[:2, :2].T + K[:2, 2]
+        residual = np.linalg.norm(uv - uv1, axis=1)
+        use = residual <= np.median(residual)
+    return float(np.median(residual))
 
 
 class MonocularInitialiser:
@@ -97,25 +124,24 @@ class MonocularInitialiser:
     def constant_depth_start(self, uv0: np.ndarray, uv1: np.ndarray) -> TwoViewResult | None:
         """A start for a camera that barely moves (or only turns), where two views cannot triangulate: every
         reference track is put at unit depth along its ray (DSO starts from a constant inverse depth too), and
-        the current frame is posed by PnP on those points. Only when the camera is still: the tracks' median
-        distance from where the rotation alone puts them is below `init_still_px` (a translating camera waits
-        for the two-view start). Rotation is exact for any depth; the small
+        the current frame is posed by PnP on those points. Only for a camera that stays put (the tracks' median
+        motion since the reference is below `init_still_px`) or only turns (the best pure rotation explains them
+        to `init_turn_px`); a translating camera waits for the two-view start. Rotation is exact for any depth; the small
         translation and the depths are left to the bundle adjustment once the camera has moved. Tracks PnP
         cannot explain within its threshold (movers) get no point.
 
         (n, 2) reference and current pixels of the common tracks -> TwoViewResult (T_c1_c0, unit-depth points0 of
         the `good` tracks), or None when PnP fails."""
         K = self.map.K
+        still = np.median(np.linalg.norm(uv1 - uv0, axis=1)) < self.config.init_still_px
+        turning = rotation_only_residual_px(uv0, uv1, K) < self.config.init_turn_px
+        if not (still or turning):
+            # the camera translates: unit depths would bias its translation for good (measured: walking tuning
+            # seed 10, 1.57 -> 2.25 cm when started this way at frame 10); wait for the two-view start
+            return None
         rays = np.column_stack([uv0, np.ones(len(uv0))]) @ np.linalg.inv(K).T  # (n, 3), z = 1
         pose = solve_pnp_robust(rays, uv1, K, None, 1.5, 100, 60, 0.5, 1.0)
         if not pose.ok:
-            return None
-        turn = np.eye(4)
-        turn[:3, :3] = pose.T_c1_c0[:3, :3]
-        uv_turned, _ = reprojection(turn, rays, K)
-        if np.median(np.linalg.norm(uv_turned - uv1, axis=1)) >= self.config.init_still_px:
-            # the tracks moved more than the turn explains: the camera translates, and unit depths would bias
-            # the translation for good (measured: walking tuning seed 10, 1.57 -> 2.25 cm); wait for two views
             return None
         uv, cam = reprojection(pose.T_c1_c0, rays, K)
         good = (np.linalg.norm(uv - uv1, axis=1) < 1.5) & (cam[:, 2] > 0)
