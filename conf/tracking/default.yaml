@@ -21,6 +21,8 @@ reinit_after: 3             # consecutive failures before a monocular map is reb
 min_map_points: 80          # fewer tracked map points trigger an early keyframe
 ego_guess: ransac           # ego-motion guess for the masks: ransac | constant_velocity
 ego_ransac_px: 1.0          # inlier threshold of the ego-motion guess (px)
+ego_tight_refit: rgbd       # re-fit the guess on what it explains to a quarter of that (a mover's pull at 1 px):
+                            # rgbd | always | never (tuning seeds: RGB-D better on all five scenes, monocular mixed)
 pose_mask_dilate_px: 4      # dynamic mask grown by this many px before the pose solve
 use_map_tracks: true        # pose from static map points + flow-chained tracks (frame-to-map)
 triangulation_min_deg: 1.0  # smallest triangulation angle of a new monocular map point (degrees)

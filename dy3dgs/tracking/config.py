@@ -16,7 +16,9 @@ class FrontEndConfig:
 
     process_width, process_height: front-end resolution (height None keeps the aspect ratio); cell_px: one point
     track per cell of this size; ego_guess: 'ransac' | 'constant_velocity', the motion the masks judge against;
-    ego_ransac_px: its inlier threshold (px); pose_mask_dilate_px: the dynamic mask is grown by this many px before
+    ego_ransac_px: its inlier threshold (px); ego_tight_refit: 'rgbd' | 'always' | 'never', re-fit the chosen
+    guess on what it explains to a quarter of that (`pose_base.refine_pose_tight`; measured a gain with sensor
+    depth, mixed monocular); pose_mask_dilate_px: the dynamic mask is grown by this many px before
     the pose solve (flow bleeds across moving boundaries); use_map_tracks: solve against the static map points with
     their tracks (frame-to-map; off = frame-to-frame dense flow); max_rotation_deg, max_step_factor: a larger
     rotation, or a translation this many times the recent median, is a tracking failure; splat_px: half-size of a
@@ -30,6 +32,7 @@ class FrontEndConfig:
     cell_px: int = 8
     ego_guess: str = "ransac"
     ego_ransac_px: float = 1.0
+    ego_tight_refit: str = "rgbd"
     pose_mask_dilate_px: int = 4
     use_map_tracks: bool = True
     max_rotation_deg: float = 20.0
@@ -130,3 +133,5 @@ class TrackerConfig:
                               ">= 16 px")
         if fe.ego_guess not in ("ransac", "constant_velocity"):
             raise ConfigError(f"tracking.ego_guess={fe.ego_guess!r} must be 'ransac' or 'constant_velocity'")
+        if fe.ego_tight_refit not in ("rgbd", "always", "never"):
+            raise ConfigError(f"tracking.ego_tight_refit={fe.ego_tight_refit!r} must be 'rgbd', 'always' or 'never'")

@@ -117,6 +117,31 @@ def tightest_explanation(candidates, points: np.ndarray, pixels: np.ndarray, K: 
     return candidates[int(np.argmin(costs))]
 
 
+def refine_pose_tight(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: np.ndarray, threshold_px: float,
+                      rounds: int = 6, iterations: int = 10, min_points: int = 30) -> np.ndarray:
+    """Re-fit 4x4 T (camera-0 -> camera-1) on the correspondences it explains to `threshold_px`, Huber-weighted at
+    that threshold (`iterations` Gauss-Newton steps), `rounds` times; kept only when it lowers the MSAC cost at `threshold_px`.
+
+    Why: a motion fitted at a pixel's tolerance is pulled by everything within that pixel - a slow mover, or a
+    mover's flow bleeding into the static background. Between close frames translation and rotation trade
+    against each other (sideways translation against a turn), so the pull shows as centimetres of translation at a
+    few tenths of a pixel of residual (measured: box tuning seed 10, RGB-D, frame 1: 2.3 cm sideways where the
+    truth moved 0.3 cm; a quarter-pixel re-fit comes within 0.3 cm of it; it needs the 6 x 10 steps: the valley is flat and the gate
+    sheds the pulling points only gradually, 3 x 3 stayed at 2.0 cm). (n, 3) points, (n, 2) pixels."""
+    best, best_cost = T, msac_cost(T, points, pixels, K, threshold_px)
+    current = T
+    for _ in range(rounds):
+        uv, Y = reprojection(current, points, K)
+        close = (np.linalg.norm(uv - pixels, axis=1) < 2.0 * threshold_px) & (Y[:, 2] > 0)
+        if close.sum() < min_points:
+            break
+        current = refine_pose_huber(current, points[close], pixels[close], K, threshold_px, iterations)
+        cost = msac_cost(current, points, pixels, K, threshold_px)
+        if cost < best_cost:
+            best, best_cost = current, cost
+    return best
+
+
 def refine_pose_huber(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: np.ndarray,
                       huber_px: float, iterations: int = 6) -> np.ndarray:
     """Gauss-Newton on the reprojection error with Huber weights (iteratively reweighted least squares).

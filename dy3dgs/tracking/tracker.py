@@ -38,10 +38,15 @@ from dy3dgs.tracking.keyframes import KeyframePolicy
 from dy3dgs.tracking.local_map import LocalMap
 from dy3dgs.tracking.mask_carry import warp_map_forward, warp_mask_forward
 from dy3dgs.tracking.pose_base import (PoseEstimator, PoseInputs, flow_correspondences, reprojection,
-                                      solve_pnp_robust, tightest_explanation)
+                                      refine_pose_tight, solve_pnp_robust, tightest_explanation)
 from dy3dgs.types import Frame, Intrinsics, Trajectory
 
 RenderDepthFn = Callable[[np.ndarray, Intrinsics], "np.ndarray | None"]
+
+
+# correspondences the ego guess is re-fitted on (pose_base.refine_pose_tight): its 60 Gauss-Newton steps on all of
+# them cost 15-20 % of the RGB-D tracking FPS (box tuning seed 10); on 300, no measurable cost and most of the gain
+TIGHT_REFIT_POINTS = 300
 
 
 @dataclass
@@ -342,8 +347,9 @@ class Tracker:
             on_map = solve_pnp_robust(map_points, map_pixels, self.K, prior, 2.0 * fe.ego_ransac_px, 60, 30,
                                       0.3, fe.ego_ransac_px)
             if on_map.ok:
-                return tightest_explanation((on_map.T_c1_c0, prior, np.eye(4)), map_points, map_pixels, self.K,
+                best = tightest_explanation((on_map.T_c1_c0, prior, np.eye(4)), map_points, map_pixels, self.K,
                                             tight_px)
+                return self._tight_refit(best, map_points, map_pixels, tight_px)
         usable = np.ones(depth0.shape, bool)
         if prev_dynamic is not None:
             usable &= ~self._dilate(prev_dynamic, fe.pose_mask_dilate_px)
@@ -352,7 +358,20 @@ class Tracker:
             return prior
         coarse = solve_pnp_robust(points, pixels, self.K, prior, fe.ego_ransac_px, 60, 30, 0.2, fe.ego_ransac_px)
         candidates = (coarse.T_c1_c0, prior, np.eye(4)) if coarse.ok else (prior, np.eye(4))
-        return tightest_explanation(candidates, points, pixels, self.K, tight_px)
+        best = tightest_explanation(candidates, points, pixels, self.K, tight_px)
+        return self._tight_refit(best, points, pixels, tight_px)
+
+    def _tight_refit(self, T: np.ndarray, points: np.ndarray, pixels: np.ndarray, tight_px: float) -> np.ndarray:
+        """The guess re-fitted on what it explains to `tight_px` (`pose_base.refine_pose_tight`), on at most
+        `TIGHT_REFIT_POINTS` of the correspondences (its 60 Gauss-Newton steps are the cost), when
+        `ego_tight_refit` says so for this run: 'rgbd' (measured depth only), 'always' or 'never'."""
+        mode = self.fe.ego_tight_refit
+        if mode == "never" or (mode == "rgbd" and self._map_only):
+            return T
+        if len(points) > TIGHT_REFIT_POINTS:
+            keep = self._rng.choice(len(points), TIGHT_REFIT_POINTS, replace=False)
+            points, pixels = points[keep], pixels[keep]
+        return refine_pose_tight(T, points, pixels, self.K, tight_px)
 
     def _plausible(self, result) -> bool:
         """Is this pose solve trustworthy? (solver success, no rotation or translation jump). The reason of a

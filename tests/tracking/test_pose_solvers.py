@@ -118,3 +118,26 @@ def test_local_bundle_adjustment_pulls_perturbed_keyframes_back():
     after = max(np.linalg.norm(result.poses_wc[k][:3, 3] - true_wc[k][:3, 3]) for k in range(1, 4))
     assert after < 0.5 * before
     assert np.allclose(result.poses_wc[0], start[0])
+
+
+def test_a_tight_refit_sheds_a_movers_pull_that_a_one_pixel_huber_fit_keeps():
+    """30 % of the correspondences follow a mover about 1.4 px off the camera's motion: a Huber fit with a 1 px
+    corner is pulled centimetres sideways; the quarter-pixel re-fit comes back to the camera's motion."""
+    from dy3dgs.geometry import so3_exp
+    from dy3dgs.tracking.pose_base import refine_pose_huber, refine_pose_tight, reprojection
+
+    rng = np.random.default_rng(1)
+    K = np.array([[267.0, 0, 160], [0, 267.0, 120], [0, 0, 1]])
+    points = np.column_stack([rng.uniform(-2, 2, (600, 2)), rng.uniform(2, 5, 600)])
+    camera = np.eye(4)
+    camera[:3, 3] = [0.0, 0.003, 0.003]
+    mover = np.eye(4)
+    mover[:3, 3] = [0.03, 0.0, 0.0]
+    mover[:3, :3] = so3_exp(np.array([0.0, -0.003, 0.0]))
+    pixels = reprojection(camera, points, K)[0] + rng.normal(0, 0.08, (600, 2))
+    moving = rng.random(600) < 0.3
+    pixels[moving] = reprojection(mover, points[moving], K)[0] + rng.normal(0, 0.08, (moving.sum(), 2))
+    loose = refine_pose_huber(np.eye(4), points, pixels, K, 1.0, 10)
+    tight = refine_pose_tight(loose, points, pixels, K, 0.25)
+    assert np.linalg.norm(loose[:3, 3] - camera[:3, 3]) > 0.002  # pulled by the mover
+    assert np.linalg.norm(tight[:3, 3] - camera[:3, 3]) < 0.001
