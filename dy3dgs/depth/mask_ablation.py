@@ -111,8 +111,7 @@ def summarise(rows: list[dict], depths: list[str], scenes: list[str]) -> tuple[l
                               else 100 * ate[0], "ate_cm_std": None if ate[1] is None else 100 * ate[1],
                               "lost_frames_mean": float(np.mean([r["lost_frames"] for r in cell])),
                               "depth_map_median_rel_error": agree[0], "psnr_static_heldout": psnr[0],
-                              # the records' `seed` (the run seed, 0 in this sweep), as the committed table has it
-                              "seeds": ";".join(str(r["seed"]) for r in cell)})
+                              "seeds": ";".join(str(r["generator_seed"]) for r in cell)})
     lines = []
     for depth in depths:
         lines += [f"### depth={depth}", "",
