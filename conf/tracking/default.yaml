@@ -27,7 +27,8 @@ pose_mask_dilate_px: 4      # dynamic mask grown by this many px before the pose
 use_map_tracks: true        # pose from static map points + flow-chained tracks (frame-to-map)
 triangulation_min_deg: 1.0  # smallest triangulation angle of a new monocular map point (degrees)
 init_motion_px: 0.0         # two-view init: drop points off their track by > this px in a frame in between (0 = off; 3 = tried)
-init_still_after: 10        # monocular: no two-view start after this many frames and ...
+init_still_after: 60        # monocular: no two-view start after this many frames (2 s; 10 bent the real robot clip,
+                            # m3dgr_dynamic01, which stands still for 46 frames: plane drift 0.0045 -> 0.098) and ...
 init_still_px: 1.5          # ... the tracks moved < this (px, median; a still camera) or ...
 init_turn_px: 0.15          # ... a pure rotation explains them to this (px; a turning camera): unit-depth start
 reacquire_below: 0          # monocular: below this many tracked map points, re-find map points whose tracks died (0 = off;

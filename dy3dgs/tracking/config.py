@@ -88,7 +88,7 @@ class InitialisationConfig:
     init_min_flow_px: float = 6.0
     init_min_parallax_deg: float = 1.0
     init_motion_px: float = 0.0
-    init_still_after: int = 10
+    init_still_after: int = 60
     init_still_px: float = 1.5
     init_turn_px: float = 0.15
     reinit_after: int = 3
