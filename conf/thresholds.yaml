@@ -89,12 +89,16 @@ tracker_scenes:
 # median of 3 repeats per seed), and frames tracked of 900. Not a `make test` gate (15 runs of 300 frames): the
 # synthetic gates above hold our side of it on short clips; these are the figures a tracker change is judged by.
 peers:
-  measured_on: '2026-12-17, 2-core CPU, ours at 90bb060 (mapping on), DSO 7b0c99f + compat patch (2026-12-16)'
+  measured_on: '2026-12-17, 2-core CPU, ours at e26b6da (mapping off: the same trajectory), DSO 7b0c99f + compat patch (2026-12-16/17)'
   scenes:
-    synth_walking:              {ours_ate_cm: 5.23, ours_tracked: 900, dso_ate_cm: 3.29, dso_tracked: 413}
-    synth_balloon:              {ours_ate_cm: 1.18, ours_tracked: 900, dso_ate_cm: 6.17, dso_tracked: 525}
-    synth_box:                  {ours_ate_cm: 0.84, ours_tracked: 900, dso_ate_cm: 1.43, dso_tracked: 770}
-    synth_static_camera_person: {ours_ate_cm: 1.79, ours_tracked: 900, dso_ate_cm: 1.19, dso_tracked: 867}
-    synth_static:               {ours_ate_cm: 0.95, ours_tracked: 900, dso_ate_cm: 0.63, dso_tracked: 852}
-  # python -m dy3dgs.peers.side_by_side --pairs 3 seq=synth_box seq.seed=0 seq.frames=300 (machine at load ~2.4)
-  tracking_fps_ratio_ours_over_dso: 0.56   # wall FPS ratio 0.45 (ours 10-14 FPS wall, 13-18 in track(); DSO 27-30)
+    synth_walking:              {ours_ate_cm: 1.83, ours_tracked: 899, dso_ate_cm: 3.29, dso_tracked: 413}
+    synth_balloon:              {ours_ate_cm: 1.16, ours_tracked: 900, dso_ate_cm: 6.17, dso_tracked: 525}
+    synth_box:                  {ours_ate_cm: 0.78, ours_tracked: 900, dso_ate_cm: 1.43, dso_tracked: 770}
+    synth_static_camera_person: {ours_ate_cm: 1.41, ours_tracked: 900, dso_ate_cm: 1.19, dso_tracked: 867}
+    synth_static:               {ours_ate_cm: 0.87, ours_tracked: 900, dso_ate_cm: 0.63, dso_tracked: 852}
+    # the real handheld camera path (conf/experiment/peers_handheld.yaml, results/records/peers_handheld.jsonl)
+    synth_walking_handheld:     {ours_ate_cm: 1.82, ours_tracked: 900, dso_ate_cm: 1.63, dso_tracked: 882}
+    synth_balloon_handheld:     {ours_ate_cm: 1.48, ours_tracked: 900, dso_ate_cm: 1.51, dso_tracked: 698}
+    synth_box_handheld:         {ours_ate_cm: 1.56, ours_tracked: 900, dso_ate_cm: 1.10, dso_tracked: 823}
+  # python -m dy3dgs.peers.side_by_side --pairs 3 seq=synth_box seq.seed=0 seq.frames=300 (quiet machine)
+  tracking_fps_ratio_ours_over_dso: 0.55   # wall FPS ratio 0.44 (ours 16 FPS wall, 20 in track(); DSO 34-38)
