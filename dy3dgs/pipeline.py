@@ -265,7 +265,9 @@ def _track_sequence(cfg, sequence, tracker, mapper, state: RunState, mask_scores
     def count_skipped(_index: int) -> None:
         state.skipped_frames += 1
 
-    for index, frame in readable_frames(sequence, str(cfg.bad_frames) == "skip", count_skipped):
+    # frames are decoded a few ahead on the second core (PNG decoding is a sixth of a 640x480 frame's time)
+    frames = readable_frames(sequence, str(cfg.bad_frames) == "skip", count_skipped, prefetch=4)
+    for index, frame in frames:
         t0 = time.perf_counter()
         result = tracker.track(frame)
         state.track_ms.append((time.perf_counter() - t0) * 1e3)

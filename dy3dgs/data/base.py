@@ -21,21 +21,82 @@ log = logging.getLogger(__name__)
 
 
 def readable_frames(sequence: "Sequence", skip_bad: bool,
-                    on_skip: Callable[[int], None] | None = None) -> Iterator[tuple[int, Frame]]:
+                    on_skip: Callable[[int], None] | None = None, prefetch: int = 0) -> Iterator[tuple[int, Frame]]:
     """(index, Frame) of every frame of `sequence` in order. A frame that cannot be read raises its Dy3dgsError, or
     with `skip_bad` is logged, reported to `on_skip(index)` and left out - the one rule ours and the peers share,
-    so both methods see the same frames."""
+    so both methods see the same frames.
+
+    prefetch: frames decoded ahead by a background thread (0 = read each frame when it is asked for). Image
+    decoding releases the GIL, so on a second core it overlaps the consumer's work; errors still surface at the
+    frame they belong to, in order."""
+    reads = _frames_read_ahead(sequence, prefetch) if prefetch > 0 else _frames_read_in_turn(sequence)
+    try:
+        for index, frame, exc in reads:
+            if exc is not None:
+                if not skip_bad:
+                    raise exc
+                log.warning("skipping frame %d: %s", index, exc)
+                if on_skip is not None:
+                    on_skip(index)
+                continue
+            yield index, frame
+    finally:
+        reads.close()  # a consumer that stops early stops the reader thread now, not at garbage collection
+
+
+_ReadResult = tuple[int, "Frame | None", "Dy3dgsError | None"]
+
+
+def _frames_read_in_turn(sequence: "Sequence") -> Iterator[_ReadResult]:
     for index in range(len(sequence)):
         try:
-            frame = sequence.frame(index)
+            yield index, sequence.frame(index), None
         except Dy3dgsError as exc:
-            if not skip_bad:
-                raise
-            log.warning("skipping frame %d: %s", index, exc)
-            if on_skip is not None:
-                on_skip(index)
-            continue
-        yield index, frame
+            yield index, None, exc
+
+
+def _frames_read_ahead(sequence: "Sequence", depth: int) -> Iterator[_ReadResult]:
+    """`_frames_read_in_turn` with a reader thread up to `depth` frames ahead (a bounded queue). Any other
+    exception of the reader is re-raised here; when the consumer stops early the reader is told to stop."""
+    import queue
+    import threading
+
+    ahead: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def put(item) -> bool:
+        while not stop.is_set():
+            try:
+                ahead.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def reader() -> None:
+        try:
+            for item in _frames_read_in_turn(sequence):
+                if not put(item):
+                    return
+        except BaseException as exc:  # noqa: BLE001 - handed to the consumer, raised there
+            put(exc)
+            return
+        put(done)
+
+    thread = threading.Thread(target=reader, name="frame-reader", daemon=True)
+    thread.start()
+    try:
+        while True:
+            item = ahead.get()
+            if item is done:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+    finally:
+        stop.set()
+        thread.join(timeout=5)
 
 
 class Sequence(ABC):
