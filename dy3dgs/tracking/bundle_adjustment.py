@@ -32,6 +32,14 @@ class BundleResult:
     outlier_ids: np.ndarray
 
 
+def _sum_by(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """(n, ...) sums of the (m, ...) `values` grouped by their (m,) `index` in [0, n): `np.add.at` without its
+    per-element overhead (one `bincount` per component, several times faster on the BA's blocks)."""
+    flat = values.reshape(len(values), -1)
+    out = np.stack([np.bincount(index, weights=flat[:, j], minlength=n) for j in range(flat.shape[1])], axis=1)
+    return out.reshape((n,) + values.shape[1:])
+
+
 def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[int, tuple[np.ndarray, np.ndarray]],
                             xyz: np.ndarray, K: np.ndarray, fixed: set[int], huber_px: float = 1.5,
                             max_points: int = 800, max_nfev: int = 10, outlier_px: float = 4.0,
@@ -138,10 +146,8 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
         w = np.where(e <= huber_px, 1.0, huber_px / np.maximum(e, 1e-12))
         rr = r.reshape(n_obs, 2)
         WJp = Jp * w[:, :, None]
-        C = np.zeros((n_pts, 3, 3))
-        np.add.at(C, point_index, WJp.transpose(0, 2, 1) @ Jp)
-        gp = np.zeros((n_pts, 3))
-        np.add.at(gp, point_index, (WJp.transpose(0, 2, 1) @ rr[:, :, None])[:, :, 0])
+        C = _sum_by(point_index, WJp.transpose(0, 2, 1) @ Jp, n_pts)
+        gp = _sum_by(point_index, (WJp.transpose(0, 2, 1) @ rr[:, :, None])[:, :, 0], n_pts)
         w2 = anchor_w**2
         C += w2[:, None, None] * np.eye(3)
         gp += w2[:, None] * (x[6 * n_pose:].reshape(n_pts, 3) - anchor_xyz)
@@ -151,10 +157,8 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
             return -(C_inv @ gp[:, :, None])[:, :, 0].ravel()
         WJs = Js * w[moving][:, :, None]
         slot, pidx = obs_slot[moving], point_index[moving]
-        A = np.zeros((n_pose, 6, 6))
-        np.add.at(A, slot, WJs.transpose(0, 2, 1) @ Js)
-        gs = np.zeros((n_pose, 6))
-        np.add.at(gs, slot, (WJs.transpose(0, 2, 1) @ rr[moving][:, :, None])[:, :, 0])
+        A = _sum_by(slot, WJs.transpose(0, 2, 1) @ Js, n_pose)
+        gs = _sum_by(slot, (WJs.transpose(0, 2, 1) @ rr[moving][:, :, None])[:, :, 0], n_pose)
         B = np.zeros((n_pose, n_pts, 6, 3))
         B[slot, pidx] = WJs.transpose(0, 2, 1) @ Jp[moving]
         BC = B @ C_inv[None]
