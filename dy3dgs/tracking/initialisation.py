@@ -91,7 +91,8 @@ class MonocularInitialiser:
             return None
         uv0, uv1 = uv_ref[i_ref], tracks.positions[i_now]
         init = None
-        if np.median(np.linalg.norm(uv1 - uv0, axis=1)) >= self.config.init_min_flow_px:
+        median_flow = float(np.median(np.linalg.norm(uv1 - uv0, axis=1)))
+        if median_flow >= self.config.init_min_flow_px and not self.only_turned(uv0, uv1, median_flow):
             init = two_view_initialise(uv0, uv1, K, 1.0, 60, self.config.init_min_parallax_deg)
         if init is None:
             still_after = self.config.init_still_after
@@ -120,6 +121,15 @@ class MonocularInitialiser:
             tracks.observe(index)
         self.history = []
         return velocity
+
+    def only_turned(self, uv0: np.ndarray, uv1: np.ndarray, median_flow: float) -> bool:
+        """Do the (n, 2) tracks moved `median_flow` px (median) show no parallax worth triangulating: a pure
+        rotation explains them to below `init_turn_px`, or to below `init_rotation_ratio` of their motion?
+        An essential matrix fitted to a pure rotation is degenerate: with tracks a few tenths of a pixel noisy it
+        can pass the parallax test with a made-up translation (measured: a turning camera's tracks, 29 px of
+        motion that a rotation explains to 0.06 px, started a map), where the still start is the right one."""
+        residual = rotation_only_residual_px(uv0, uv1, self.map.K)
+        return residual < max(self.config.init_turn_px, self.config.init_rotation_ratio * median_flow)
 
     def constant_depth_start(self, uv0: np.ndarray, uv1: np.ndarray) -> TwoViewResult | None:
         """A start for a camera that barely moves (or only turns), where two views cannot triangulate: every
