@@ -31,8 +31,11 @@ init_still_after: 60        # monocular: no two-view start after this many frame
                             # m3dgr_dynamic01, which stands still for 46 frames: plane drift 0.0045 -> 0.098) and ...
 init_still_px: 1.5          # ... the tracks moved < this (px, median; a still camera) or ...
 init_turn_px: 0.15          # ... a pure rotation explains them to this (px; a turning camera): unit-depth start
-reacquire_below: 0          # monocular: below this many tracked map points, re-find map points whose tracks died (0 = off;
-                            # 200 measured neutral on ATE over the tuning seeds, but it avoids re-initialisations)
+init_rotation_ratio: 0.01   # no two-view start where a pure rotation explains the tracks to this fraction of their
+                            # motion (a degenerate essential matrix; turning test 0.002, real starts 0.05-0.16)
+reacquire_below: 200        # monocular: below this many tracked map points, re-find map points whose tracks died (0 = off;
+                            # a person close in front empties the map and forced re-initialisations, which reset the
+                            # scale: tuning seeds 10-13 walking 3.35 -> 1.02 cm mean, handheld walking 2.19 -> 1.50)
 triangulate_every_frame: false  # monocular: triangulate new points every frame, not only at keyframes
 render_fill_below: 0.0      # Gaussian-map render fills the map depth when points cover less of the view (0 = never:
                             # measured no more accurate than the point fill, at 28 % of the tracking FPS) ...
@@ -41,8 +44,10 @@ point_fill_levels: 4        # holes of the map depth up to ~2^levels px from a m
 seed: 0                     # RNG seed (point subsets), added to the run's seed (seed + repeat)
 track_refinement:           # re-measure the flow-chained tracks against the latest keyframe (pyramidal LK)
   enabled: true
-  window_px: 15             # LK window side (px at the refinement resolution)
+  window_px: 11             # LK window side (px at the refinement resolution; 15 measured no better, at 2.5x the cost)
   levels: 2                 # pyramid levels above the base
   max_correction_px: 3.0    # a track further than this from its chained position has slipped: dropped
   backward_px: 0.5          # forward-backward disagreement above this (processing px): slipped
   full_resolution: true     # measure on the frame's own resolution (finer than the processing one)
+  iterations: 10            # LK iterations per pyramid level at most ...
+  epsilon_px: 0.03          # ... or until its step is below this (px at the refinement resolution)

@@ -70,7 +70,7 @@ class LocalMapConfig:
     ba_birth_anchors: bool = True
     triangulation_min_deg: float = 1.0
     triangulate_every_frame: bool = False
-    reacquire_below: int = 0
+    reacquire_below: int = 200
 
 
 @dataclass
@@ -82,7 +82,8 @@ class InitialisationConfig:
     between (movers along their epipolar line; 0 = off); init_still_after, init_still_px, init_turn_px: after this
     many frames without a two-view start, a camera whose tracks moved less than init_still_px (px, median), or
     that a pure rotation explains to init_turn_px, starts the map from unit-depth points instead (0 = never);
-    reinit_after: consecutive lost frames before the map is
+    init_rotation_ratio: no two-view start while a pure rotation explains the tracks to this fraction of their
+    median motion (or to init_turn_px); reinit_after: consecutive lost frames before the map is
     rebuilt."""
 
     init_min_flow_px: float = 6.0
@@ -91,6 +92,7 @@ class InitialisationConfig:
     init_still_after: int = 60
     init_still_px: float = 1.5
     init_turn_px: float = 0.15
+    init_rotation_ratio: float = 0.01
     reinit_after: int = 3
 
 

@@ -22,17 +22,22 @@ class TrackRefinementConfig:
     """enabled: refine at all; window_px: LK window side at the refinement resolution (odd); levels: pyramid
     levels above the base; max_correction_px: largest accepted move away from the chained position (processing
     pixels); backward_px: largest forward-backward disagreement (processing pixels); full_resolution: measure on
-    the frame's own resolution instead of the processing one (more precise, costs more)."""
+    the frame's own resolution instead of the processing one (more precise, costs more); iterations, epsilon_px:
+    LK stops after this many iterations per pyramid level, or once its step is below epsilon_px (refinement px)."""
 
     enabled: bool = True
-    window_px: int = 15
+    window_px: int = 11
     levels: int = 2
     max_correction_px: float = 3.0
     backward_px: float = 0.5
     full_resolution: bool = True
+    iterations: int = 10
+    epsilon_px: float = 0.03
 
-
-_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.01)
+    @property
+    def criteria(self) -> tuple[int, int, float]:
+        """OpenCV termination criteria of the LK solve."""
+        return (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, self.iterations, self.epsilon_px)
 
 
 def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, reference_uv: np.ndarray,
@@ -58,13 +63,13 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
     p0 = ((reference_uv[finite] + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
     p1 = ((chained_uv[finite] + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
     p1, status, _ = cv2.calcOpticalFlowPyrLK(reference_gray, current_gray, p0, p1.copy(), winSize=win,
-                                             maxLevel=config.levels, criteria=_CRITERIA,
+                                             maxLevel=config.levels, criteria=config.criteria,
                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
     measured = status.ravel().astype(bool)
     backward = np.zeros(len(p0))
     if config.backward_px > 0:
         back, status_back, _ = cv2.calcOpticalFlowPyrLK(current_gray, reference_gray, p1, p0.copy(), winSize=win,
-                                                        maxLevel=config.levels, criteria=_CRITERIA,
+                                                        maxLevel=config.levels, criteria=config.criteria,
                                                         flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
         measured &= status_back.ravel().astype(bool)
         backward = np.linalg.norm(back.reshape(-1, 2) - p0.reshape(-1, 2), axis=1) / scale
