@@ -51,3 +51,5 @@ track_refinement:           # re-measure the flow-chained tracks against the lat
   full_resolution: true     # measure on the frame's own resolution (finer than the processing one)
   iterations: 10            # LK iterations per pyramid level at most ...
   epsilon_px: 0.03          # ... or until its step is below this (px at the refinement resolution)
+  backward_every_frame: true  # forward-backward check on every frame (false: on keyframes only, where tracks
+                            # become BA observations; ~10 % faster, measured 3-8 % worse ATE on all five scenes)

@@ -15,7 +15,7 @@ from dy3dgs.geometry import invert
 from dy3dgs.tracking.bundle_adjustment import local_bundle_adjustment
 from dy3dgs.tracking.config import LocalMapConfig
 from dy3dgs.tracking.point_tracks import TrackSet, render_point_depth
-from dy3dgs.tracking.track_refinement import TrackRefinementConfig, refine_from_reference
+from dy3dgs.tracking.track_refinement import TrackRefinementConfig, backward_check, refine_from_reference
 from dy3dgs.tracking.two_view import parallax_deg, triangulate
 from dy3dgs.types import Intrinsics, Trajectory
 
@@ -84,24 +84,48 @@ class LocalMap:
         self.tracks.clear()
 
     # ----- tracks ------------------------------------------------------------------------------------------
-    def refined_positions(self, chained: np.ndarray, gray_now: np.ndarray | None) -> np.ndarray:
+    def refined_positions(self, chained: np.ndarray, gray_now: np.ndarray | None, backward: bool = True
+                          ) -> np.ndarray:
         """(n, 2) chained positions of the active tracks re-measured against the latest keyframe that has an image
-        (`track_refinement`); NaN where a track slipped."""
+        (`track_refinement`); NaN where a track slipped. backward=False leaves out the forward-backward check
+        (`drop_slipped_tracks` runs it before a keyframe)."""
         if not self.refinement.enabled or gray_now is None or not len(chained):
             return chained
-        refs = [k for k in self.tracks.observations if k in self.kf_gray]
-        if not refs:
+        reference = self._reference_positions(len(chained))
+        if reference is None:
             return chained
-        ref = max(refs)
-        ids_ref, uv_ref = self.tracks.observations[ref]
-        reference_uv = np.full_like(chained, np.nan)
-        _, i_now, i_ref = np.intersect1d(self.tracks.ids, ids_ref, return_indices=True)
-        reference_uv[i_now] = uv_ref[i_ref]
+        ref, reference_uv = reference
         scale = gray_now.shape[1] / self.proc.width
         refined, slipped = refine_from_reference(self.kf_gray[ref], gray_now, reference_uv, chained, scale,
-                                                 self.refinement)
+                                                 self.refinement, backward=backward)
         refined[slipped] = np.nan
         return refined
+
+    def drop_slipped_tracks(self, gray_now: np.ndarray | None) -> None:
+        """Before a keyframe observes them: drop the active tracks that fail the forward-backward check against the
+        latest keyframe (the check `refined_positions(backward=False)` left out)."""
+        if not self.refinement.enabled or gray_now is None or not len(self.tracks):
+            return
+        reference = self._reference_positions(len(self.tracks))
+        if reference is None:
+            return
+        ref, reference_uv = reference
+        scale = gray_now.shape[1] / self.proc.width
+        failed = backward_check(self.kf_gray[ref], gray_now, reference_uv, self.tracks.positions, scale,
+                                self.refinement)
+        self.tracks.drop(~failed)
+
+    def _reference_positions(self, n: int) -> tuple[int, np.ndarray] | None:
+        """(latest keyframe with an image, (n, 2) where it saw each active track, NaN where it did not), or None."""
+        refs = [k for k in self.tracks.observations if k in self.kf_gray]
+        if not refs:
+            return None
+        ref = max(refs)
+        ids_ref, uv_ref = self.tracks.observations[ref]
+        reference_uv = np.full((n, 2), np.nan)
+        _, i_now, i_ref = np.intersect1d(self.tracks.ids, ids_ref, return_indices=True)
+        reference_uv[i_now] = uv_ref[i_ref]
+        return ref, reference_uv
 
     def reacquire_points(self, T_wc: np.ndarray, gray_now: np.ndarray | None, forbidden: np.ndarray | None) -> int:
         """Find map points whose tracks died (an occluding person, a slip) again: each point of the kept keyframes'

@@ -23,7 +23,10 @@ class TrackRefinementConfig:
     levels above the base; max_correction_px: largest accepted move away from the chained position (processing
     pixels); backward_px: largest forward-backward disagreement (processing pixels); full_resolution: measure on
     the frame's own resolution instead of the processing one (more precise, costs more); iterations, epsilon_px:
-    LK stops after this many iterations per pyramid level, or once its step is below epsilon_px (refinement px)."""
+    LK stops after this many iterations per pyramid level, or once its step is below epsilon_px (refinement px);
+    backward_every_frame: run the backward check on every frame (False: only on keyframes, where tracks become
+    observations for the bundle adjustment and triangulation; in between, a slip that stays within
+    max_correction_px meets only the robust pose solve)."""
 
     enabled: bool = True
     window_px: int = 11
@@ -33,6 +36,7 @@ class TrackRefinementConfig:
     full_resolution: bool = True
     iterations: int = 10
     epsilon_px: float = 0.03
+    backward_every_frame: bool = True
 
     @property
     def criteria(self) -> tuple[int, int, float]:
@@ -42,14 +46,16 @@ class TrackRefinementConfig:
 
 def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, reference_uv: np.ndarray,
                           chained_uv: np.ndarray, scale: float, config: TrackRefinementConfig,
-                          measured_out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                          measured_out: np.ndarray | None = None, backward: bool = True
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """Re-measure tracks against the keyframe they were last observed in.
 
     reference_gray, current_gray: HxW uint8 images at the refinement resolution; reference_uv, chained_uv: (n, 2)
     positions in processing pixels (in the reference keyframe, and where the chained flow put them now);
     scale: refinement pixels per processing pixel. -> ((n, 2) refined positions in processing pixels, (n,) bool
     slipped). Tracks that could not be measured (out of the image, textureless) keep their chained position;
-    `measured_out`, an (n,) bool array when given, is set True where a track was measured and kept."""
+    `measured_out`, an (n,) bool array when given, is set True where a track was measured and kept; backward=False
+    skips the forward-backward check (`backward_check` runs it later)."""
     n = len(chained_uv)
     refined = chained_uv.copy()
     slipped = np.zeros(n, bool)
@@ -66,16 +72,13 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
                                              maxLevel=config.levels, criteria=config.criteria,
                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
     measured = status.ravel().astype(bool)
-    backward = np.zeros(len(p0))
-    if config.backward_px > 0:
-        back, status_back, _ = cv2.calcOpticalFlowPyrLK(current_gray, reference_gray, p1, p0.copy(), winSize=win,
-                                                        maxLevel=config.levels, criteria=config.criteria,
-                                                        flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-        measured &= status_back.ravel().astype(bool)
-        backward = np.linalg.norm(back.reshape(-1, 2) - p0.reshape(-1, 2), axis=1) / scale
+    back_error = np.zeros(len(p0))
+    if backward and config.backward_px > 0:
+        status_back, back_error = _backward_error(reference_gray, current_gray, p0, p1, scale, config)
+        measured &= status_back
     new_uv = (p1.reshape(-1, 2).astype(np.float64) + 0.5) / scale - 0.5
     correction = np.linalg.norm(new_uv - chained_uv[finite], axis=1)
-    good = measured & (backward <= config.backward_px) & (correction <= config.max_correction_px)
+    good = measured & (back_error <= config.backward_px) & (correction <= config.max_correction_px)
     bad = measured & ~good
     idx = np.flatnonzero(finite)
     refined[idx[good]] = new_uv[good]
@@ -84,3 +87,29 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
         measured_out[:] = False
         measured_out[idx[good]] = True
     return refined, slipped
+
+
+def _backward_error(reference_gray: np.ndarray, current_gray: np.ndarray, p0: np.ndarray, p1: np.ndarray,
+                    scale: float, config: TrackRefinementConfig) -> tuple[np.ndarray, np.ndarray]:
+    """LK from the (m, 1, 2) current positions p1 back to the reference image, started at the reference positions
+    p0 (refinement pixels) -> ((m,) bool measured, (m,) distance from p0 in processing pixels)."""
+    back, status, _ = cv2.calcOpticalFlowPyrLK(current_gray, reference_gray, p1, p0.copy(),
+                                               winSize=(config.window_px, config.window_px), maxLevel=config.levels,
+                                               criteria=config.criteria, flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    return status.ravel().astype(bool), np.linalg.norm(back.reshape(-1, 2) - p0.reshape(-1, 2), axis=1) / scale
+
+
+def backward_check(reference_gray: np.ndarray, current_gray: np.ndarray, reference_uv: np.ndarray,
+                   current_uv: np.ndarray, scale: float, config: TrackRefinementConfig) -> np.ndarray:
+    """(n,) bool: tracks at (n, 2) `current_uv` (processing pixels) that fail the forward-backward check against
+    their (n, 2) `reference_uv` in the reference image (NaN rows are not judged). The check
+    `refine_from_reference` skips with backward=False, for a keyframe."""
+    failed = np.zeros(len(current_uv), bool)
+    finite = np.isfinite(reference_uv).all(axis=1) & np.isfinite(current_uv).all(axis=1)
+    if config.backward_px <= 0 or not finite.any():
+        return failed
+    p0 = ((reference_uv[finite] + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
+    p1 = ((current_uv[finite] + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
+    measured, error = _backward_error(reference_gray, current_gray, p0, p1, scale, config)
+    failed[np.flatnonzero(finite)] = ~measured | (error > config.backward_px)
+    return failed

@@ -237,7 +237,11 @@ class Tracker:
                         timings: dict) -> TrackResult:
         prev = self._prev
         prior = self._velocity.copy()
-        predicted = self.map.refined_positions(self.tracks.predict(flow), self._gray_now)
+        # the forward-backward check guards what a keyframe will observe; off the keyframes it may be left out
+        # (`track_refinement.backward_every_frame`), and is then made up before an early keyframe
+        checked = self.config.track_refinement.backward_every_frame or self.policy.is_keyframe(
+            frame.index, self.map.latest_keyframe)
+        predicted = self.map.refined_positions(self.tracks.predict(flow), self._gray_now, backward=checked)
         mapped = self.tracks.has_point(self.tracks.ids)
         T_cw_prev = invert(prev.T_wc)
         cam0 = self.tracks.xyz[self.tracks.ids] @ T_cw_prev[:3, :3].T + T_cw_prev[:3, 3]
@@ -309,6 +313,8 @@ class Tracker:
                 # new tracks avoid this frame's and the previous frame's dynamic regions, grown: a mover the
                 # mask lost for a frame must not seed the map
                 forbidden = unsafe if prev.unsafe is None else (unsafe | prev.unsafe)
+                if not checked:
+                    self.map.drop_slipped_tracks(self._gray_now)
                 T_wc = self.map.keyframe_update(frame.index, frame.timestamp, T_wc, self._gray(small.rgb),
                                                 self._gray_now, depth1,
                                                 self._dilate(forbidden, self.fe.pose_mask_dilate_px),

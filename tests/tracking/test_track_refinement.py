@@ -4,7 +4,7 @@ are flagged, and the processing/refinement pixel conventions agree."""
 import cv2
 import numpy as np
 
-from dy3dgs.tracking.track_refinement import TrackRefinementConfig, refine_from_reference
+from dy3dgs.tracking.track_refinement import TrackRefinementConfig, backward_check, refine_from_reference
 
 
 def _textured(seed: int = 0, size=(240, 320)) -> np.ndarray:
@@ -74,3 +74,26 @@ def test_tracks_without_a_reference_keep_their_chained_position():
     chained[0] = [100.0, 100.0]
     refined, slipped = refine_from_reference(ref, ref, uv_ref, chained, 1.0, TrackRefinementConfig())
     assert np.array_equal(refined[0], [100.0, 100.0]) and not slipped[0]
+
+
+def _occluded_pair():
+    """A textured reference, and the current image moved by (2, 0) px with one grid track's neighbourhood painted
+    over by a foreign texture (an occluder): LK converges there to a spot some 7 px off, which the backward solve
+    disowns."""
+    ref = np.clip(_textured(4), 0, 255).astype(np.uint8)
+    cur = np.clip(_shifted(ref.astype(np.float32), 2.0, 0.0), 0, 255).astype(np.uint8)
+    uv_ref = _grid(3)
+    u, v = (uv_ref[4] + [2.0, 0.0]).astype(int)
+    cur[v - 12:v + 13, u - 12:u + 13] = np.clip(_textured(9), 0, 255).astype(np.uint8)[:25, :25]
+    return ref, cur, uv_ref, uv_ref + [2.0, 0.0]
+
+
+def test_the_backward_check_can_be_left_for_the_keyframe():
+    ref, cur, uv_ref, chained = _occluded_pair()
+    config = TrackRefinementConfig(max_correction_px=10.0)  # so that only the backward check can see the occluder
+    _, slipped_checked = refine_from_reference(ref, cur, uv_ref, chained, 1.0, config)
+    refined, slipped_unchecked = refine_from_reference(ref, cur, uv_ref, chained, 1.0, config, backward=False)
+    assert slipped_checked[4] and slipped_checked.sum() == 1
+    assert not slipped_unchecked[4]  # without the check the occluded track passes ...
+    failed = backward_check(ref, cur, uv_ref, refined, 1.0, config)
+    assert failed[4] and failed.sum() == 1  # ... and the keyframe's own check catches it
