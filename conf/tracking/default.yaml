@@ -8,7 +8,11 @@ ba_max_points: 1200         # map points per bundle adjustment (random subset; 6
 ba_huber_px: 1.5            # Huber corner of the bundle adjustment (px)
 ba_anchor_px_per_m: 50.0    # RGB-D: prior pulling BA points to their sensor depth (px per metre)
 ba_birth_anchors: true      # BA also holds fixed the older keyframes where the window's points were first seen
-ba_fixed_monocular: 1       # monocular: oldest keyframes held fixed in BA (2 fixes the scale gauge; measured mixed)
+ba_fixed_monocular: 2       # monocular: oldest keyframes held fixed in BA (2 fixes the window's scale gauge). Tuning
+                            # seeds 10-13, 1 -> 2 (cm): static camera + person 1.39 -> 1.14, walking 1.02 -> 1.11,
+                            # balloon 0.97 -> 1.01, box 1.02 -> 1.01, static 0.64 -> 0.67; real handheld path (10/11):
+                            # walking 1.50 -> 1.37, balloon 1.13 -> 1.00, box 1.29 -> 1.16 (real camera motion is what
+                            # unseen sequences have)
 process_width: 320          # front-end resolution (frames are downsized to it)
 process_height: 240         # null keeps the frame's aspect ratio
 cell_px: 8                  # one point track per cell of this size (px)

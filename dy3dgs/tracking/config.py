@@ -66,7 +66,7 @@ class LocalMapConfig:
     ba_max_points: int = 1200
     ba_huber_px: float = 1.5
     ba_anchor_px_per_m: float = 50.0
-    ba_fixed_monocular: int = 1
+    ba_fixed_monocular: int = 2
     ba_birth_anchors: bool = True
     triangulation_min_deg: float = 1.0
     triangulate_every_frame: bool = False

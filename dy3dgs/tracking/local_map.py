@@ -263,7 +263,7 @@ class LocalMap:
         poses = {k: self.kf_poses[k] for k in window}
         obs = {k: self.tracks.observations[k] for k in window if k in self.tracks.observations}
         # monocular: one fixed keyframe leaves the window's scale free (7-DoF gauge); `ba_fixed_monocular: 2`
-        # holds it (measured mixed: see conf/tracking/default.yaml)
+        # (the default) holds it: better on the real handheld path, mixed on the smooth ones (conf/tracking/default.yaml)
         n_fixed = max(1, self.config.ba_fixed_monocular) if self.monocular else 1
         fixed = set(window[:min(n_fixed, len(window) - 1)])
         if self.config.ba_birth_anchors:

@@ -31,9 +31,9 @@ def ba_calls(monkeypatch) -> list:
     return calls
 
 
-def test_monocular_bundle_adjustment_holds_the_two_oldest_keyframes(box_room, ba_calls):
+def test_by_default_monocular_bundle_adjustment_holds_the_two_oldest_keyframes(box_room, ba_calls):
     """One fixed keyframe leaves a monocular window's scale free; two fix it (window of 3 or more)."""
-    tracker = make_monocular(box_room, keyframe_every=5, ba_fixed_monocular=2, ba_birth_anchors=False)
+    tracker = make_monocular(box_room, keyframe_every=5, ba_birth_anchors=False)
     for frame, _, _ in box_room.frames(40):
         tracker.track(Frame(frame.index, frame.timestamp, frame.rgb, None))
     windows = [(w, f) for w, f in ba_calls if len(w) >= 3]
@@ -43,8 +43,8 @@ def test_monocular_bundle_adjustment_holds_the_two_oldest_keyframes(box_room, ba
     assert all(len(f) == 1 for w, f in ba_calls if len(w) == 2)
 
 
-def test_by_default_a_monocular_window_holds_one_keyframe(box_room, ba_calls):
-    tracker = make_monocular(box_room, keyframe_every=5, ba_birth_anchors=False)
+def test_a_monocular_window_can_hold_only_one_keyframe(box_room, ba_calls):
+    tracker = make_monocular(box_room, keyframe_every=5, ba_fixed_monocular=1, ba_birth_anchors=False)
     for frame, _, _ in box_room.frames(30):
         tracker.track(Frame(frame.index, frame.timestamp, frame.rgb, None))
     assert ba_calls and all(fixed == {window[0]} for window, fixed in ba_calls)
