@@ -29,8 +29,10 @@ def _run(tmp: Path, name: str, *overrides: str) -> tuple[dict, np.ndarray]:
 
 @pytest.fixture(scope="module")
 def repeats(tmp_path_factory):
+    # 60 frames: the seeded parts (RANSAC subsets of the ego guess on the map, BA point subsets) act only once the
+    # monocular map has two keyframes; the first 30 frames of this sequence can pass without any of them
     tmp = tmp_path_factory.mktemp("repeats")
-    return {name: _run(tmp, name, *overrides) for name, overrides in
+    return {name: _run(tmp, name, "seq.frames=60", *overrides) for name, overrides in
             {"r0": ["repeat=0"], "r1": ["repeat=1"], "r1_again": ["repeat=1"]}.items()}
 
 
