@@ -39,9 +39,20 @@ class TrackRefinementConfig:
     backward_every_frame: bool = True
 
     @property
+    def window(self) -> tuple[int, int]:
+        """OpenCV's LK window size."""
+        return (self.window_px, self.window_px)
+
+    @property
     def criteria(self) -> tuple[int, int, float]:
         """OpenCV termination criteria of the LK solve."""
         return (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, self.iterations, self.epsilon_px)
+
+
+def _to_refinement_px(uv: np.ndarray, scale: float) -> np.ndarray:
+    """(n, 2) processing pixels -> (n, 1, 2) float32 refinement pixels, as OpenCV's LK takes them. Pixel-centre
+    convention, as Intrinsics.resized: processing pixel u sits at (u + 0.5) * scale - 0.5."""
+    return ((uv + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
 
 
 def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, reference_uv: np.ndarray,
@@ -64,11 +75,9 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
     finite = np.isfinite(reference_uv).all(axis=1) & np.isfinite(chained_uv).all(axis=1)
     if not finite.any():
         return refined, slipped
-    win = (config.window_px, config.window_px)
-    # pixel-centre convention, as Intrinsics.resized: processing pixel u sits at (u + 0.5) * scale - 0.5
-    p0 = ((reference_uv[finite] + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
-    p1 = ((chained_uv[finite] + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
-    p1, status, _ = cv2.calcOpticalFlowPyrLK(reference_gray, current_gray, p0, p1.copy(), winSize=win,
+    p0 = _to_refinement_px(reference_uv[finite], scale)
+    p1 = _to_refinement_px(chained_uv[finite], scale)
+    p1, status, _ = cv2.calcOpticalFlowPyrLK(reference_gray, current_gray, p0, p1.copy(), winSize=config.window,
                                              maxLevel=config.levels, criteria=config.criteria,
                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
     measured = status.ravel().astype(bool)
@@ -94,7 +103,7 @@ def _backward_error(reference_gray: np.ndarray, current_gray: np.ndarray, p0: np
     """LK from the (m, 1, 2) current positions p1 back to the reference image, started at the reference positions
     p0 (refinement pixels) -> ((m,) bool measured, (m,) distance from p0 in processing pixels)."""
     back, status, _ = cv2.calcOpticalFlowPyrLK(current_gray, reference_gray, p1, p0.copy(),
-                                               winSize=(config.window_px, config.window_px), maxLevel=config.levels,
+                                               winSize=config.window, maxLevel=config.levels,
                                                criteria=config.criteria, flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
     return status.ravel().astype(bool), np.linalg.norm(back.reshape(-1, 2) - p0.reshape(-1, 2), axis=1) / scale
 
@@ -108,8 +117,8 @@ def backward_check(reference_gray: np.ndarray, current_gray: np.ndarray, referen
     finite = np.isfinite(reference_uv).all(axis=1) & np.isfinite(current_uv).all(axis=1)
     if config.backward_px <= 0 or not finite.any():
         return failed
-    p0 = ((reference_uv[finite] + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
-    p1 = ((current_uv[finite] + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
+    p0 = _to_refinement_px(reference_uv[finite], scale)
+    p1 = _to_refinement_px(current_uv[finite], scale)
     measured, error = _backward_error(reference_gray, current_gray, p0, p1, scale, config)
     failed[np.flatnonzero(finite)] = ~measured | (error > config.backward_px)
     return failed
