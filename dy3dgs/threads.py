@@ -1,4 +1,8 @@
-"""The thread pools of the numerical libraries under the tracker.
+"""Threads: work computed ahead on the second core, and the thread pools of the numerical libraries.
+
+`run_ahead` produces the items of an iterator on a background thread, a bounded queue ahead of its consumer (the
+frame reader, and the image-only part of tracking, `Tracker.prepare`).
+
 
 numpy's BLAS (OpenBLAS) starts one thread per core for every matrix product. The tracker's products are small
 (bundle adjustment's Schur complement is at most ~50 x 50, its per-point blocks 3 x 3), so the threads cost more
@@ -11,7 +15,57 @@ iterations) both ways; on the 2-core machine under load it took 2.6-3.5 s with O
 from __future__ import annotations
 
 from contextlib import contextmanager
-from typing import Iterator
+from typing import Iterable, Iterator, TypeVar
+
+T = TypeVar("T")
+
+
+def run_ahead(items: Iterable[T], depth: int, name: str) -> Iterator[T]:
+    """The items of `items`, in order, produced by a background thread named `name` up to `depth` items ahead
+    (depth >= 1). Work that releases the GIL (image decoding, OpenCV) then overlaps the consumer's on a second
+    core. An exception of the producer is raised here, after the items before it; a consumer that stops early
+    (close(), or an exception of its own) tells the producer to stop, and it stops at its next item."""
+    import queue
+    import threading
+
+    if depth < 1:
+        raise ValueError(f"run_ahead depth={depth} must be >= 1")
+    ahead: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def put(item) -> bool:
+        while not stop.is_set():
+            try:
+                ahead.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def producer() -> None:
+        try:
+            for item in items:
+                if not put((item,)):
+                    return
+        except BaseException as exc:  # noqa: BLE001 - handed to the consumer, raised there
+            put(exc)
+            return
+        put(done)
+
+    thread = threading.Thread(target=producer, name=name, daemon=True)
+    thread.start()
+    try:
+        while True:
+            item = ahead.get()
+            if item is done:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item[0]
+    finally:
+        stop.set()
+        thread.join(timeout=5)
 
 
 @contextmanager

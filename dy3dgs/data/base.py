@@ -56,47 +56,10 @@ def _frames_read_in_turn(sequence: "Sequence") -> Iterator[_ReadResult]:
 
 
 def _frames_read_ahead(sequence: "Sequence", depth: int) -> Iterator[_ReadResult]:
-    """`_frames_read_in_turn` with a reader thread up to `depth` frames ahead (a bounded queue). Any other
-    exception of the reader is re-raised here; when the consumer stops early the reader is told to stop."""
-    import queue
-    import threading
+    """`_frames_read_in_turn` with a reader thread up to `depth` frames ahead (dy3dgs.threads.run_ahead)."""
+    from dy3dgs.threads import run_ahead
 
-    ahead: queue.Queue = queue.Queue(maxsize=depth)
-    stop = threading.Event()
-    done = object()
-
-    def put(item) -> bool:
-        while not stop.is_set():
-            try:
-                ahead.put(item, timeout=0.1)
-                return True
-            except queue.Full:
-                continue
-        return False
-
-    def reader() -> None:
-        try:
-            for item in _frames_read_in_turn(sequence):
-                if not put(item):
-                    return
-        except BaseException as exc:  # noqa: BLE001 - handed to the consumer, raised there
-            put(exc)
-            return
-        put(done)
-
-    thread = threading.Thread(target=reader, name="frame-reader", daemon=True)
-    thread.start()
-    try:
-        while True:
-            item = ahead.get()
-            if item is done:
-                return
-            if isinstance(item, BaseException):
-                raise item
-            yield item
-    finally:
-        stop.set()
-        thread.join(timeout=5)
+    return run_ahead(_frames_read_in_turn(sequence), depth, "frame-reader")
 
 
 class Sequence(ABC):
