@@ -59,15 +59,6 @@ def invert(T: np.ndarray) -> np.ndarray:
     return out
 
 
-def rigid(T: np.ndarray) -> np.ndarray:
-    """4x4 T with its rotation block projected back onto SO(3) (SVD): products of poses that round-off, or an
-    `invert` that takes R^T for R^-1, have pushed slightly off it, before the error feeds back and grows."""
-    U, _, Vt = np.linalg.svd(T[:3, :3])
-    out = T.copy()
-    out[:3, :3] = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
-    return out
-
-
 def skew(v: np.ndarray) -> np.ndarray:
     """3-vector -> 3x3 cross-product matrix."""
     x, y, z = v

@@ -261,38 +261,29 @@ def _track_sequence(cfg, sequence, tracker, mapper, state: RunState, mask_scores
     from dy3dgs.mapping.mapper import Keyframe
 
     from dy3dgs.data.base import readable_frames
-    from dy3dgs.threads import run_ahead
 
     def count_skipped(_index: int) -> None:
-        state.skipped_frames += 1  # called on the reader thread; only it writes the count
+        state.skipped_frames += 1
 
-    # frames are decoded, and their image-only tracking work done (resizing, grey images, the flow), a few frames
-    # ahead on the second core: PNG decoding and the flow release the GIL, so they overlap the tracking of the
-    # frame before (Tracker.prepare). A frame's tracking time is its wait for that stage plus track(): what the
-    # consumer of the tracker waits, so nothing moved to the other thread drops out of the tracking FPS.
-    frames = readable_frames(sequence, str(cfg.bad_frames) == "skip", count_skipped)
-    prepared = run_ahead(((index, frame, tracker.prepare(frame)) for index, frame in frames), 4, "frame-reader")
-    try:
-        asked = time.perf_counter()
-        for index, frame, ready in prepared:
-            result = tracker.track(frame, ready)
-            state.track_ms.append((time.perf_counter() - asked) * 1e3)
-            for stage, ms in result.timings_ms.items():
-                state.stage_ms.setdefault(stage, []).append(ms)
-            state.frames_done += 1
-            shown.update(index + 1)
-            if index > 0:  # frame 0 has no flow and so no mask estimate
-                mask_scores.add(index, result.mask)
-            if result.is_keyframe:
-                state.keyframe_timestamps.append(frame.timestamp)
-                state.keyframe_indices.append(index)
-                if mapper is not None:
-                    depth = result.depth if result.depth is not None else np.zeros(frame.shape, np.float32)
-                    mapper.add_keyframe(Keyframe(index=index, timestamp=frame.timestamp, rgb=frame.rgb,
-                                                 depth=depth, dynamic_mask=result.unsafe, T_wc=result.T_wc))
-            asked = time.perf_counter()
-    finally:
-        prepared.close()  # stops the reader thread now (Ctrl-C, a failed frame), not at garbage collection
+    # frames are decoded a few ahead on the second core (PNG decoding is a sixth of a 640x480 frame's time)
+    frames = readable_frames(sequence, str(cfg.bad_frames) == "skip", count_skipped, prefetch=4)
+    for index, frame in frames:
+        t0 = time.perf_counter()
+        result = tracker.track(frame)
+        state.track_ms.append((time.perf_counter() - t0) * 1e3)
+        for stage, ms in result.timings_ms.items():
+            state.stage_ms.setdefault(stage, []).append(ms)
+        state.frames_done += 1
+        shown.update(index + 1)
+        if index > 0:  # frame 0 has no flow and so no mask estimate
+            mask_scores.add(index, result.mask)
+        if result.is_keyframe:
+            state.keyframe_timestamps.append(frame.timestamp)
+            state.keyframe_indices.append(index)
+            if mapper is not None:
+                depth = result.depth if result.depth is not None else np.zeros(frame.shape, np.float32)
+                mapper.add_keyframe(Keyframe(index=index, timestamp=frame.timestamp, rgb=frame.rgb,
+                                             depth=depth, dynamic_mask=result.unsafe, T_wc=result.T_wc))
     if mapper is not None:
         mapper.update_poses(tracker.keyframe_poses())
 

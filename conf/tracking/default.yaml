@@ -40,7 +40,6 @@ init_rotation_ratio: 0.01   # no two-view start where a pure rotation explains t
 reacquire_below: 200        # monocular: below this many tracked map points, re-find map points whose tracks died (0 = off;
                             # a person close in front empties the map and forced re-initialisations, which reset the
                             # scale: tuning seeds 10-13 walking 3.35 -> 1.02 cm mean, handheld walking 2.19 -> 1.50)
-ba_deferred_frames: 0        # bundle adjustment on a background thread, applied this many frames later (0 = at once)
 triangulate_every_frame: false  # monocular: triangulate new points every frame, not only at keyframes
 render_fill_below: 0.0      # Gaussian-map render fills the map depth when points cover less of the view (0 = never:
                             # measured no more accurate than the point fill, at 28 % of the tracking FPS) ...
@@ -58,5 +57,3 @@ track_refinement:           # re-measure the flow-chained tracks against the lat
   epsilon_px: 0.03          # ... or until its step is below this (px at the refinement resolution)
   backward_every_frame: true  # forward-backward check on every frame (false: on keyframes only, where tracks
                             # become BA observations; ~10 % faster, measured 3-8 % worse ATE on all five scenes)
-  backward_levels: null     # pyramid levels of the backward check (null = levels)
-  unmapped_every_frame: true  # re-measure tracks without a 3D point every frame (false: on keyframes only)

@@ -9,8 +9,7 @@ always has the warm file cache; every run writes its usual record, and the recor
 `timing_group`, so the tables can pair them. The printed ratios are ours / peer of
 - wall FPS: frames / wall time of the run (ours: reading and tracking the frames in this process; the peer: its
   whole process, start-up and image reading included), the like-for-like figure;
-- tracking FPS: ours' frames / time spent tracking them (each frame's wait for the reader thread, which decodes
-  it and does its image-only work ahead, plus `track()`) against the same peer figure (ours without start-up).
+- tracking FPS: ours' frames / time inside `track()` against the same peer figure (an upper bound for ours).
 Any further `key=value` words are Hydra overrides for both methods (seq, seq.seed, records_dir, ...); ours'
 settings (tracking.*) do not reach the peer's run, and `--peer-override` gives the peer's own (method.*).
 """

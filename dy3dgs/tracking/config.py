@@ -56,10 +56,7 @@ class LocalMapConfig:
     first seen (ties each window to the older map);
     triangulation_min_deg: smallest triangulation angle of a new monocular point; triangulate_every_frame: also
     triangulate unmapped tracks at every frame, not only at keyframes; reacquire_below: monocular, when fewer map
-    points than this are tracked, points whose tracks died (an occluder passed) are looked for again (0 = off);
-    ba_deferred_frames: run each keyframe's bundle adjustment on a background thread and apply it this many tracked
-    frames later (0 = at once, on the tracking thread). Deterministic: it is applied at that frame whatever the
-    timing, waiting for it if need be."""
+    points than this are tracked, points whose tracks died (an occluder passed) are looked for again (0 = off)."""
 
     keyframe_every: int = 10
     min_map_points: int = 80
@@ -74,7 +71,6 @@ class LocalMapConfig:
     triangulation_min_deg: float = 1.0
     triangulate_every_frame: bool = False
     reacquire_below: int = 200
-    ba_deferred_frames: int = 0
 
 
 @dataclass
@@ -132,8 +128,6 @@ class TrackerConfig:
 
     def validate(self) -> None:
         fe, lm = self.front_end, self.local_map
-        if lm.ba_deferred_frames < 0:
-            raise ConfigError(f"tracking.ba_deferred_frames={lm.ba_deferred_frames} must be >= 0 (0 = at once)")
         if lm.ba_window < 2:
             raise ConfigError(f"tracking.ba_window={lm.ba_window} must be >= 2 keyframes (7 by default)")
         if fe.process_width < 16 or (fe.process_height is not None and fe.process_height < 16):

@@ -9,9 +9,6 @@ sensor depth at birth. Ground truth is never read here.
 
 from __future__ import annotations
 
-from concurrent.futures import Future
-from dataclasses import dataclass
-
 import numpy as np
 
 from dy3dgs.geometry import invert
@@ -21,17 +18,6 @@ from dy3dgs.tracking.point_tracks import TrackSet, render_point_depth
 from dy3dgs.tracking.track_refinement import TrackRefinementConfig, backward_check, refine_from_reference
 from dy3dgs.tracking.two_view import parallax_deg, triangulate
 from dy3dgs.types import Intrinsics, Trajectory
-
-
-@dataclass
-class _PendingAdjustment:
-    """A bundle adjustment running on the worker thread: its future, the number of stored frames at which it is
-    applied, the newest keyframe of its window, and the first track id made after it started."""
-
-    future: Future
-    due_frames: int
-    keyframe: int
-    first_new_id: int
 
 
 class LocalMap:
@@ -51,8 +37,6 @@ class LocalMap:
         self.kf_poses: dict[int, np.ndarray] = {}
         self.frames: list[tuple[float, int, np.ndarray]] = []  # (timestamp, anchor keyframe, T_kf^-1 T_wc)
         self.kf_gray: dict[int, np.ndarray] = {}  # keyframe -> grey image the tracks are re-measured against
-        self._pending: _PendingAdjustment | None = None  # a deferred bundle adjustment (`ba_deferred_frames`)
-        self._worker = None  # its thread pool, made on first use
 
     # ----- keyframes and frames ----------------------------------------------------------------------------
     @property
@@ -84,43 +68,27 @@ class LocalMap:
         return self.kf_poses[anchor] @ rel
 
     def trajectory(self) -> Trajectory:
-        """Every frame tracked so far, with the keyframe refinements of bundle adjustment applied (a deferred one
-        still pending included, without applying it to the map: asking does not change the run)."""
+        """Every frame tracked so far, with the keyframe refinements of bundle adjustment applied."""
         if not self.frames:
             return Trajectory(np.zeros(0), np.zeros((0, 4, 4)))
-        kf_poses = self._poses_with_pending()
         stamps = np.array([f[0] for f in self.frames])
-        poses = np.stack([kf_poses[a] @ rel for _, a, rel in self.frames])
+        poses = np.stack([self.kf_poses[a] @ rel for _, a, rel in self.frames])
         return Trajectory(stamps, poses)
 
     def keyframe_poses(self) -> dict[int, np.ndarray]:
-        """Keyframe index -> refined 4x4 T_wc (with a pending deferred bundle adjustment, as `trajectory`)."""
-        kf_poses = self._poses_with_pending()
-        return {k: kf_poses[k].copy() for k in self.keyframe_indices}
-
-    def _poses_with_pending(self) -> dict[int, np.ndarray]:
-        if self._pending is None:
-            return self.kf_poses
-        result = self._pending.future.result()
-        if result is None or result.cost_after > result.cost_before:
-            return self.kf_poses
-        return {**self.kf_poses, **{k: T for k, T in result.poses_wc.items() if k in self.kf_poses}}
+        """Keyframe index -> refined 4x4 T_wc."""
+        return {k: self.kf_poses[k].copy() for k in self.keyframe_indices}
 
     def restart(self) -> None:
-        """Forget every track and point (relocalisation); keyframe poses and stored frames stay. A deferred bundle
-        adjustment still running is waited for and dropped: its points are gone."""
-        if self._pending is not None:
-            self._pending.future.result()
-            self._pending = None
+        """Forget every track and point (relocalisation); keyframe poses and stored frames stay."""
         self.tracks.clear()
 
     # ----- tracks ------------------------------------------------------------------------------------------
-    def refined_positions(self, chained: np.ndarray, gray_now: np.ndarray | None, backward: bool = True,
-                          mapped_only: bool = False) -> np.ndarray:
+    def refined_positions(self, chained: np.ndarray, gray_now: np.ndarray | None, backward: bool = True
+                          ) -> np.ndarray:
         """(n, 2) chained positions of the active tracks re-measured against the latest keyframe that has an image
         (`track_refinement`); NaN where a track slipped. backward=False leaves out the forward-backward check
-        (`drop_slipped_tracks` runs it before a keyframe); mapped_only: re-measure only the tracks with a 3D point
-        (the others keep their chained position; `refine_unmapped_tracks` catches up with them)."""
+        (`drop_slipped_tracks` runs it before a keyframe)."""
         if not self.refinement.enabled or gray_now is None or not len(chained):
             return chained
         reference = self._reference_positions(len(chained))
@@ -128,29 +96,10 @@ class LocalMap:
             return chained
         ref, reference_uv = reference
         scale = gray_now.shape[1] / self.proc.width
-        if mapped_only:
-            reference_uv[~self.tracks.has_point(self.tracks.ids)] = np.nan  # NaN rows are left as they are
         refined, slipped = refine_from_reference(self.kf_gray[ref], gray_now, reference_uv, chained, scale,
                                                  self.refinement, backward=backward)
         refined[slipped] = np.nan
         return refined
-
-    def refine_unmapped_tracks(self, gray_now: np.ndarray | None) -> None:
-        """Re-measure the active tracks without a 3D point at their current positions against the latest keyframe
-        and drop those that slipped: what `refined_positions(mapped_only=True)` left out, before a keyframe
-        observes them."""
-        if not self.refinement.enabled or gray_now is None or not len(self.tracks):
-            return
-        reference = self._reference_positions(len(self.tracks))
-        if reference is None:
-            return
-        ref, reference_uv = reference
-        reference_uv[self.tracks.has_point(self.tracks.ids)] = np.nan
-        scale = gray_now.shape[1] / self.proc.width
-        refined, slipped = refine_from_reference(self.kf_gray[ref], gray_now, reference_uv, self.tracks.positions,
-                                                 scale, self.refinement)
-        self.tracks.positions = refined
-        self.tracks.drop(~slipped)
 
     def drop_slipped_tracks(self, gray_now: np.ndarray | None) -> None:
         """Before a keyframe observes them: drop the active tracks that fail the forward-backward check against the
@@ -299,11 +248,7 @@ class LocalMap:
         if self.monocular or depth is None:
             self.triangulate_new(T_wc)
         if self.config.bundle_adjustment:
-            self.apply_deferred_adjustment(force=True)
-            if self.config.ba_deferred_frames > 0:
-                self.start_deferred_adjustment()
-            else:
-                self.run_bundle_adjustment()
+            self.run_bundle_adjustment()
         T_wc = self.kf_poses[index].copy()
         new_ids = self.tracks.spawn(*gray.shape[:2], cell_px, gray, forbidden=forbidden)
         self.lift_tracks(depth, T_wc, new_ids)
@@ -312,53 +257,10 @@ class LocalMap:
 
     def run_bundle_adjustment(self) -> None:
         """Local bundle adjustment over the last `ba_window` keyframes; kept only when it lowered the cost."""
-        problem = self._bundle_problem(self.rng, copy=False)
-        if problem is not None:
-            self._apply_bundle_result(local_bundle_adjustment(*problem[0], **problem[1]))
-
-    def start_deferred_adjustment(self) -> None:
-        """Start the bundle adjustment of the window ending at the latest keyframe on the background thread, on a
-        copy of the map; `apply_deferred_adjustment` applies it `ba_deferred_frames` tracked frames from now."""
-        from concurrent.futures import ThreadPoolExecutor
-
-        # its own random stream, drawn here in the tracking order: what the worker draws cannot shift the front end's
-        problem = self._bundle_problem(np.random.default_rng(int(self.rng.integers(2**63))), copy=True)
-        if problem is None:
-            return
-        if self._worker is None:
-            self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="bundle-adjustment")
-        future = self._worker.submit(local_bundle_adjustment, *problem[0], **problem[1])
-        self._pending = _PendingAdjustment(future, len(self.frames) + self.config.ba_deferred_frames,
-                                           self.latest_keyframe, self.tracks.next_id)
-
-    def apply_deferred_adjustment(self, force: bool = False) -> bool:
-        """Apply a deferred bundle adjustment once its frame has come (or now, with `force`), waiting for it if it
-        has not finished: the same frame whatever the timing, so runs repeat. Points that died meanwhile stay dead;
-        points made meanwhile from its newest keyframe's pose follow that keyframe's correction. -> whether one was
-        applied (the keyframe poses, and so the stored frames, may have moved)."""
-        pending = self._pending
-        if pending is None or (not force and len(self.frames) < pending.due_frames):
-            return False
-        self._pending = None
-        result = pending.future.result()
-        before = self.kf_poses[pending.keyframe].copy()
-        if not self._apply_bundle_result(result, alive_only=True):
-            return False
-        correction = self.kf_poses[pending.keyframe] @ invert(before)
-        tracks = self.tracks
-        new_ids = np.arange(pending.first_new_id, tracks.next_id)
-        new_ids = new_ids[tracks.has_point(new_ids)]
-        if len(new_ids):
-            tracks.xyz[new_ids] = tracks.xyz[new_ids] @ correction[:3, :3].T + correction[:3, 3]
-        return True
-
-    def _bundle_problem(self, rng: np.random.Generator, copy: bool) -> tuple[tuple, dict] | None:
-        """The (positional, keyword) arguments of `local_bundle_adjustment` for the window ending at the latest keyframe (copies
-        of the map's arrays with `copy`, for a thread), or None when the window has fewer than two keyframes."""
         window = self.keyframe_indices[-self.config.ba_window:]
         if len(window) < 2:
-            return None
-        poses = {k: self.kf_poses[k].copy() if copy else self.kf_poses[k] for k in window}
+            return
+        poses = {k: self.kf_poses[k] for k in window}
         obs = {k: self.tracks.observations[k] for k in window if k in self.tracks.observations}
         # monocular: one fixed keyframe leaves the window's scale free (7-DoF gauge); `ba_fixed_monocular: 2`
         # (the default) holds it: better on the real handheld path, mixed on the smooth ones (conf/tracking/default.yaml)
@@ -366,31 +268,18 @@ class LocalMap:
         fixed = set(window[:min(n_fixed, len(window) - 1)])
         if self.config.ba_birth_anchors:
             self._add_birth_anchors(window, poses, obs, fixed)
-            if copy:
-                poses = {k: T.copy() for k, T in poses.items()}
-        xyz, anchors = (self.tracks.xyz.copy(), self.tracks.anchor.copy()) if copy else (self.tracks.xyz,
-                                                                                           self.tracks.anchor)
-        # observation arrays are replaced, never written in place (TrackSet.observe), so sharing them is safe
-        return (poses, obs, xyz, self.K, fixed), dict(
-            huber_px=self.config.ba_huber_px, max_points=self.config.ba_max_points,
-            max_nfev=self.config.ba_iterations, rng=rng, anchors=anchors,
-            anchor_px_per_m=self.config.ba_anchor_px_per_m)
-
-    def _apply_bundle_result(self, result, alive_only: bool = False) -> bool:
-        """Write a BundleResult into the map when it lowered the cost -> whether it did. alive_only: only into
-        points that still exist (a deferred result, computed while the front end went on)."""
+        result = local_bundle_adjustment(poses, obs, self.tracks.xyz, self.K, fixed, self.config.ba_huber_px,
+                                         self.config.ba_max_points, self.config.ba_iterations, rng=self.rng,
+                                         anchors=self.tracks.anchor,
+                                         anchor_px_per_m=self.config.ba_anchor_px_per_m)
         if result is None or result.cost_after > result.cost_before:
-            return False
+            return
         for k, T in result.poses_wc.items():
-            if k in self.kf_poses:
-                self.kf_poses[k] = T
-        xyz = self.tracks.xyz
+            self.kf_poses[k] = T
         for i, X in result.points.items():
-            if not alive_only or np.isfinite(xyz[i, 0]):
-                xyz[i] = X
+            self.tracks.xyz[i] = X
         if len(result.outlier_ids):
-            xyz[result.outlier_ids] = np.nan
-        return True
+            self.tracks.xyz[result.outlier_ids] = np.nan
 
     def _add_birth_anchors(self, window: list[int], poses: dict, obs: dict, fixed: set[int]) -> None:
         """Add, as fixed views, the keyframes older than the window where the window's points were first seen, with

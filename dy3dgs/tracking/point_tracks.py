@@ -35,11 +35,6 @@ class TrackSet:
     def __len__(self) -> int:
         return len(self.ids)
 
-    @property
-    def next_id(self) -> int:
-        """The id the next spawned track will get (ids below it exist or existed)."""
-        return self._next_id
-
     def _grow(self, needed: int) -> None:
         if needed > len(self.xyz):
             extra = np.full((max(needed, 2 * len(self.xyz)) - len(self.xyz), 3), np.nan)

@@ -26,12 +26,7 @@ class TrackRefinementConfig:
     LK stops after this many iterations per pyramid level, or once its step is below epsilon_px (refinement px);
     backward_every_frame: run the backward check on every frame (False: only on keyframes, where tracks become
     observations for the bundle adjustment and triangulation; in between, a slip that stays within
-    max_correction_px meets only the robust pose solve); backward_levels: pyramid levels of the backward check
-    (None: `levels`). The backward solve starts at the reference position, which a consistent track returns to
-    within a fraction of a pixel, so it needs no coarse levels to converge; a slipped track lands elsewhere or
-    is not measured at any depth of the pyramid; unmapped_every_frame: also re-measure the tracks that carry no
-    3D point yet on every frame (False: only on keyframes, where they become observations and are triangulated;
-    in between they follow the chained flow, which the pose solve does not read for them)."""
+    max_correction_px meets only the robust pose solve)."""
 
     enabled: bool = True
     window_px: int = 11
@@ -42,18 +37,11 @@ class TrackRefinementConfig:
     iterations: int = 10
     epsilon_px: float = 0.03
     backward_every_frame: bool = True
-    backward_levels: int | None = None
-    unmapped_every_frame: bool = True
 
     @property
     def window(self) -> tuple[int, int]:
         """OpenCV's LK window size."""
         return (self.window_px, self.window_px)
-
-    @property
-    def backward_max_level(self) -> int:
-        """OpenCV's maxLevel for the backward check."""
-        return self.levels if self.backward_levels is None else self.backward_levels
 
     @property
     def criteria(self) -> tuple[int, int, float]:
@@ -115,7 +103,7 @@ def _backward_error(reference_gray: np.ndarray, current_gray: np.ndarray, p0: np
     """LK from the (m, 1, 2) current positions p1 back to the reference image, started at the reference positions
     p0 (refinement pixels) -> ((m,) bool measured, (m,) distance from p0 in processing pixels)."""
     back, status, _ = cv2.calcOpticalFlowPyrLK(current_gray, reference_gray, p1, p0.copy(),
-                                               winSize=config.window, maxLevel=config.backward_max_level,
+                                               winSize=config.window, maxLevel=config.levels,
                                                criteria=config.criteria, flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
     return status.ravel().astype(bool), np.linalg.norm(back.reshape(-1, 2) - p0.reshape(-1, 2), axis=1) / scale
 

@@ -29,7 +29,7 @@ import numpy as np
 from dy3dgs.depth.base import DepthContext, DepthSource
 from dy3dgs.depth.map_depth import MapDepth, checked_render_fill, fill_holes_push_pull
 from dy3dgs.flow.base import FlowEstimator
-from dy3dgs.geometry import invert, rigid, rotation_angle_deg
+from dy3dgs.geometry import invert, rotation_angle_deg
 from dy3dgs.masks.base import MaskInputs, MaskStrategy
 from dy3dgs.masks.residuals import fast_ego_flow
 from dy3dgs.tracking.config import TrackerConfig
@@ -66,23 +66,6 @@ class TrackResult:
     lost: bool
     timings_ms: dict[str, float] = field(default_factory=dict)
     unsafe: np.ndarray | None = None
-
-
-@dataclass
-class PreparedFrame:
-    """What tracking a frame needs from the images alone (`Tracker.prepare`), so that it can be computed ahead on
-    another core while the previous frame is tracked. rgb: hxwx3 uint8 at the processing resolution; depth: hxw
-    float32 metres at it, or None; gray_now: grey image at the track refinement's resolution, or None (refinement
-    off); flow: hxwx2 float32 pixels from frame `previous_index` to this one (None for the first frame);
-    flow_ms: what the flow cost."""
-
-    index: int
-    rgb: np.ndarray
-    depth: np.ndarray | None
-    gray_now: np.ndarray | None
-    previous_index: int | None = None
-    flow: np.ndarray | None = None
-    flow_ms: float = 0.0
 
 
 @dataclass
@@ -123,7 +106,6 @@ class Tracker:
         self.initialiser = MonocularInitialiser(self.config.initialisation, self.map, fe.cell_px)
         self._render_depth: RenderDepthFn | None = None
         self._gray_now: np.ndarray | None = None  # the frame's grey image at the track refinement's resolution
-        self._prepared_last: PreparedFrame | None = None  # the prepare stage's previous frame (its own state)
         self._prev: _Previous | None = None
         self._velocity = np.eye(4)
         self._steps: list[float] = []
@@ -153,45 +135,21 @@ class Tracker:
         """Keyframe index -> refined 4x4 T_wc."""
         return self.map.keyframe_poses()
 
-    def prepare(self, frame: Frame) -> PreparedFrame:
-        """The image-only part of tracking `frame` (resizing, grey images, the flow from the previously prepared
-        frame). It reads no tracking state, so a pipeline may run it on another thread for frame t+1 while frame t
-        is tracked (`pipeline._track_sequence`); frames must be prepared in the order they are tracked."""
-        rgb, sensor_depth = self._downsize(frame)
-        refinement = self.config.track_refinement
-        gray_now = self._gray(frame.rgb if refinement.full_resolution else rgb) if refinement.enabled else None
-        prepared = PreparedFrame(frame.index, rgb, sensor_depth, gray_now)
-        last = self._prepared_last
-        if last is not None:
-            t0 = time.perf_counter()
-            prepared.flow = self.flow(last.rgb, rgb)
-            prepared.flow_ms = (time.perf_counter() - t0) * 1e3
-            prepared.previous_index = last.index
-        self._prepared_last = prepared
-        return prepared
-
-    def track(self, frame: Frame, prepared: PreparedFrame | None = None) -> TrackResult:
-        """Track one frame (frames must come in order) -> TrackResult. `prepared`: this frame's `prepare(frame)`,
-        when a pipeline computed it ahead (otherwise it is computed here)."""
+    def track(self, frame: Frame) -> TrackResult:
+        """Track one frame (frames must come in order) -> TrackResult."""
         t_start = time.perf_counter()
         timings = dict.fromkeys(("flow", "mask", "pose", "network_update", "ba"), 0.0)
-        if prepared is None or prepared.index != frame.index:
-            prepared = self.prepare(frame)
-        small = Frame(frame.index, frame.timestamp, prepared.rgb, prepared.depth)
-        self._gray_now = prepared.gray_now
+        rgb, sensor_depth = self._downsize(frame)
+        small = Frame(frame.index, frame.timestamp, rgb, sensor_depth)
+        refinement = self.config.track_refinement
+        if refinement.enabled:
+            self._gray_now = self._gray(frame.rgb if refinement.full_resolution else rgb)
         if self._prev is None:
             return self._first_frame(frame, small, t_start, timings)
-        if self.map.apply_deferred_adjustment():
-            # the previous frame follows its keyframe's refinement (kept rigid: this product feeds back every keyframe)
-            self._prev.T_wc = rigid(self.map.frame_pose(-1))
         prev = self._prev
-        flow = prepared.flow
-        if flow is None or prepared.previous_index != prev.index:
-            # prepared against another frame than the one tracked last (or the first prepared): measure it here
-            t0 = time.perf_counter()
-            flow = self.flow(prev.rgb, prepared.rgb)
-            prepared.flow_ms = (time.perf_counter() - t0) * 1e3
-        timings["flow"] = prepared.flow_ms
+        t0 = time.perf_counter()
+        flow = self.flow(prev.rgb, rgb)
+        timings["flow"] = (time.perf_counter() - t0) * 1e3
         if not self._usable_depth(prev.depth) and self.initialiser.active:
             # a monocular (re)initialisation is under way: the old map (and a Gaussian map seeded from it) has no
             # say until two views have fixed the new one, or every frame would restart the initialisation
@@ -283,11 +241,7 @@ class Tracker:
         # (`track_refinement.backward_every_frame`), and is then made up before an early keyframe
         checked = self.config.track_refinement.backward_every_frame or self.policy.is_keyframe(
             frame.index, self.map.latest_keyframe)
-        # tracks without a 3D point may be re-measured on keyframes only (`track_refinement.unmapped_every_frame`)
-        all_refined = self.config.track_refinement.unmapped_every_frame or self.policy.is_keyframe(
-            frame.index, self.map.latest_keyframe)
-        predicted = self.map.refined_positions(self.tracks.predict(flow), self._gray_now, backward=checked,
-                                               mapped_only=not all_refined)
+        predicted = self.map.refined_positions(self.tracks.predict(flow), self._gray_now, backward=checked)
         mapped = self.tracks.has_point(self.tracks.ids)
         T_cw_prev = invert(prev.T_wc)
         cam0 = self.tracks.xyz[self.tracks.ids] @ T_cw_prev[:3, :3].T + T_cw_prev[:3, 3]
@@ -361,8 +315,6 @@ class Tracker:
                 forbidden = unsafe if prev.unsafe is None else (unsafe | prev.unsafe)
                 if not checked:
                     self.map.drop_slipped_tracks(self._gray_now)
-                if not all_refined:  # an early keyframe (too few mapped tracks) between the regular ones
-                    self.map.refine_unmapped_tracks(self._gray_now)
                 T_wc = self.map.keyframe_update(frame.index, frame.timestamp, T_wc, self._gray(small.rgb),
                                                 self._gray_now, depth1,
                                                 self._dilate(forbidden, self.fe.pose_mask_dilate_px),
