@@ -314,8 +314,8 @@ def _trajectory_metrics(gt_traj: Trajectory | None, est: Trajectory, keyframe_ts
                         monocular: bool) -> dict[str, Any]:
     from dy3dgs.eval.ate import ate, rpe
 
-    empty = {"ate_rmse_m": None, "ate_rmse_kf_m": None, "rpe_trans_m": None, "rpe_rot_deg": None,
-             "ate_alignment": None, "ate_scale": None}
+    empty = {"ate_rmse_m": None, "ate_rmse_kf_m": None, "ate_rmse_sim3_m": None, "rpe_trans_m": None,
+             "rpe_rot_deg": None, "ate_alignment": None, "ate_scale": None}
     if gt_traj is None or len(est) < 3:
         return empty
     align = "sim3" if monocular else "se3"
@@ -323,6 +323,8 @@ def _trajectory_metrics(gt_traj: Trajectory | None, est: Trajectory, keyframe_ts
     try:
         full = ate(gt_traj, est, align=align)
         out["ate_rmse_m"], out["ate_scale"] = full.rmse_m, full.scale
+        # the shape of the trajectory whatever its scale: how an RGB-D run compares with a monocular one
+        out["ate_rmse_sim3_m"] = full.rmse_m if align == "sim3" else ate(gt_traj, est, align="sim3").rmse_m
         kf_mask = np.isin(est.timestamps, np.asarray(keyframe_ts))
         if kf_mask.sum() >= 3:
             out["ate_rmse_kf_m"] = ate(gt_traj, est.subset(np.flatnonzero(kf_mask)), align=align).rmse_m

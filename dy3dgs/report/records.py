@@ -60,6 +60,7 @@ RECORD_FIELDS = {
     "frames_in_sequence": "frames the sequence has",
     "timing_group": "id shared by runs timed side by side in one script (speed ratios compare only within one)",
     "ate_rmse_m": "ATE RMSE, all frames (m)", "ate_rmse_kf_m": "ATE RMSE, keyframes only (m)",
+    "ate_rmse_sim3_m": "ATE RMSE, all frames, after Sim(3) alignment whatever the depth (m; = ate_rmse_m monocular)",
     "ate_alignment": "'sim3' | 'se3' | 'none'",
     "rpe_trans_m": "RPE translation RMSE (m, delta 1 frame)", "rpe_rot_deg": "RPE rotation RMSE (deg)",
     "tracking_fps": "frames / tracking time", "fps_end_to_end": "frames / wall time of the whole run",

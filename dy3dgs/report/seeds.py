@@ -1,10 +1,12 @@
 """Per-seed comparison of variants on the synthetic sequences: what a change to masks or tracking is judged on.
 
-    python -m dy3dgs.report.seeds RECORDS_DIR [--out FILE.md]
+    python -m dy3dgs.report.seeds RECORDS_DIR [--out FILE.md] [--metric ate_rmse_kf_m|ate_rmse_m|ate_rmse_sim3_m]
 
 Monocular runs swing by several centimetres from one generator seed to the next, so one cell per variant says
 little; `conf/experiment/mask_seeds.yaml` runs each variant over `seq.seed` = 0, 1, 2 and this report lays the
-runs out side by side: keyframe ATE (cm, Sim(3)) and dynamic-mask IoU per sequence and seed, then the mean per
+runs out side by side: an ATE (`--metric`, cm; by default over the keyframes, Sim(3)-aligned monocular and
+SE(3)-aligned with sensor depth; `ate_rmse_sim3_m` puts RGB-D and monocular runs on one footing) and dynamic-mask
+IoU per sequence and seed, then the mean per
 sequence and over all runs. A variant is one configuration (the records' cell hash, as in the tables), so runs with
 other settings are never averaged in; failed runs are counted beside the means ("failed" columns), never dropped
 unseen. Runs without a generator seed (recorded datasets) are left out.
@@ -53,7 +55,14 @@ def seed_of(row) -> int | None:
     return None
 
 
-def seed_table(records_dir: str | Path):
+METRICS = {
+    "ate_rmse_kf_m": "keyframe ATE in cm (Sim(3)-aligned monocular, SE(3) with sensor depth)",
+    "ate_rmse_m": "ATE over all frames in cm (Sim(3)-aligned monocular, SE(3) with sensor depth)",
+    "ate_rmse_sim3_m": "ATE over all frames in cm after Sim(3) alignment, monocular and RGB-D alike",
+}
+
+
+def seed_table(records_dir: str | Path, metric: str = "ate_rmse_kf_m"):
     """-> (per-run DataFrame with columns sequence, seed, variant, ate_cm, iou, failed; Markdown text), from the
     complete (ok or failed) records of `records_dir` that carry a sequence seed. A failed run, or an ok run whose
     trajectory could not be evaluated, has no ATE and counts in `failed`."""
@@ -72,7 +81,8 @@ def seed_table(records_dir: str | Path):
         "sequence": work["sequence"],
         "seed": work["sequence_seed"].astype(int),
         "variant": work["_label"],
-        "ate_cm": [float("nan") if bad else float(v) * 100.0 for v, bad in zip(work["ate_rmse_kf_m"], failed)],
+        "ate_cm": [float("nan") if bad or v is None else float(v) * 100.0
+                   for v, bad in zip(work.get(metric, [None] * len(work)), failed)],
         "iou": [float("nan") if bad else float(v) for v, bad in zip(work.get("mask_iou", [None] * len(work)), failed)],
         "failed": [int(bad) for bad in failed],
     })
@@ -85,7 +95,7 @@ def seed_table(records_dir: str | Path):
     overall = runs.groupby("variant")[["ate_cm", "iou"]].agg(["mean", "median", "count"])
     overall[("failed", "count")] = runs.groupby("variant")["failed"].sum()
     text = "\n\n".join([
-        f"Runs from `{records_dir}` (keyframe ATE in cm after Sim(3) alignment; mask IoU pixel-summed per run; means "
+        f"Runs from `{records_dir}` ({METRICS[metric]}; mask IoU pixel-summed per run; means "
         "over the runs that did not fail, failed runs counted beside them).",
         "### Per sequence and seed\n\n" + frame_markdown(per_seed),
         "### Mean per sequence\n\n" + frame_markdown(per_sequence),
@@ -98,12 +108,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("records", help="a records folder (records_dir of the sweep)")
     parser.add_argument("--out", help="also write the Markdown to this file (atomically)")
+    parser.add_argument("--metric", choices=sorted(METRICS), default="ate_rmse_kf_m", help="the ATE column")
     args = parser.parse_args(argv)
     if not (Path(args.records) / "runs").is_dir():
         print(f"error: {args.records} has no runs/ folder; pass the records_dir the sweep wrote to "
               "(e.g. DY3DGS_RECORDS=records/mask_seeds make ablation experiment=mask_seeds)", file=sys.stderr)
         return 2
-    _, text = seed_table(args.records)
+    _, text = seed_table(args.records, args.metric)
     print(text, end="")
     if args.out:
         write_text_atomic(args.out, text)

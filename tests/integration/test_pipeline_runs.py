@@ -15,7 +15,7 @@ from repo_testing import REPO, compose_config
 REQUIRED_METRICS = (
     "sequence", "variant", "frames", "lost_frames", "ate_rmse_m", "ate_rmse_kf_m", "rpe_trans_m", "rpe_rot_deg",
     "tracking_fps", "fps_end_to_end", "mapping_ms_per_kf", "network_update_ms", "mem_peak_mb",
-    "mask_iou", "mask_precision", "mask_recall",
+    "mask_iou", "mask_precision", "mask_recall", "ate_rmse_sim3_m",
 )
 
 FAST = ["seq.frames=24", "mapping.concurrent=false", "save_figures=false"]
@@ -44,6 +44,7 @@ def test_default_run_writes_every_output(tmp_path):
         assert key in metrics, key
     assert metrics["frames"] == 24
     assert metrics["ate_rmse_m"] is not None and metrics["ate_rmse_m"] < 1.0
+    assert metrics["ate_alignment"] == "sim3" and metrics["ate_rmse_sim3_m"] == metrics["ate_rmse_m"]
     assert metrics["mask_iou"] is not None
     for name in ("config.yaml", "trajectory.txt", "metrics.json", "trajectory.png", "map.ply"):
         assert (out / name).is_file(), name
@@ -130,3 +131,10 @@ def test_config_mistakes_are_one_line_errors(tmp_path, override, expected):
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and expected in lines[0], proc.stderr
+
+
+def test_an_rgbd_run_is_scored_se3_and_also_sim3(tmp_path):
+    metrics, _ = run_once(tmp_path, *FAST, "depth=sensor")
+    assert metrics["ate_alignment"] == "se3"
+    # Sim(3) also fits the scale, so it can only lower the error of the same trajectory
+    assert 0 < metrics["ate_rmse_sim3_m"] <= metrics["ate_rmse_m"] + 1e-12

@@ -62,3 +62,16 @@ def test_an_older_record_without_the_seed_field_takes_it_from_its_run_folder(tmp
     append_record(tmp_path / "records", row)
     runs, _ = seed_table(tmp_path / "records")
     assert runs["seed"].tolist() == [2]
+
+
+def test_the_metric_option_picks_the_ate_column_and_says_which(tmp_path):
+    row = record("a", "synth_box", 0, "fused", 0.02, 0.5)
+    row["ate_rmse_sim3_m"] = 0.015
+    append_record(tmp_path, row)
+    append_record(tmp_path, record("b", "synth_box", 1, "fused", 0.03, 0.5))  # an older record: no Sim(3) figure
+    runs, text = seed_table(tmp_path, "ate_rmse_sim3_m")
+    assert runs.set_index("seed")["ate_cm"][0] == pytest.approx(1.5)
+    assert runs.set_index("seed")["ate_cm"].isna()[1]
+    assert "after Sim(3) alignment, monocular and RGB-D alike" in text
+    _, default_text = seed_table(tmp_path)
+    assert "SE(3) with sensor depth" in default_text
