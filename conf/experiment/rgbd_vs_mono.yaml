@@ -4,7 +4,8 @@
 # generator seeds. RGB-D runs are scored SE(3)-aligned (their scale is metric); `ate_rmse_sim3_m` scores both
 # Sim(3)-aligned, the like-for-like figure.
 #   DY3DGS_RECORDS=records/rgbd_vs_mono make ablation experiment=rgbd_vs_mono launcher=parallel
-#   python -m dy3dgs.report.seeds records/rgbd_vs_mono --metric ate_rmse_sim3_m --out results/rgbd_vs_mono.md
+#   make export-records RECORDS=records/rgbd_vs_mono EXPERIMENT=rgbd_vs_mono
+#   python -m dy3dgs.report.seeds results/records/rgbd_vs_mono.jsonl --metric ate_rmse_sim3_m --out results/rgbd_vs_mono.md
 save_figures: false
 seq:
   frames: 300

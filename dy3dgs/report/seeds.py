@@ -106,12 +106,14 @@ def seed_table(records_dir: str | Path, metric: str = "ate_rmse_kf_m"):
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("records", help="a records folder (records_dir of the sweep)")
+    parser.add_argument("records", help="a records folder (records_dir of the sweep) or an exported .jsonl of it")
     parser.add_argument("--out", help="also write the Markdown to this file (atomically)")
     parser.add_argument("--metric", choices=sorted(METRICS), default="ate_rmse_kf_m", help="the ATE column")
     args = parser.parse_args(argv)
-    if not (Path(args.records) / "runs").is_dir():
-        print(f"error: {args.records} has no runs/ folder; pass the records_dir the sweep wrote to "
+    source = Path(args.records)
+    if not ((source / "runs").is_dir() or (source.is_file() and source.suffix == ".jsonl")):
+        print(f"error: {args.records} has no runs/ folder and is no .jsonl export; pass the records_dir the sweep "
+              "wrote to "
               "(e.g. DY3DGS_RECORDS=records/mask_seeds make ablation experiment=mask_seeds)", file=sys.stderr)
         return 2
     _, text = seed_table(args.records, args.metric)

@@ -50,6 +50,10 @@ def test_the_command_writes_the_report_and_names_a_wrong_folder(records_dir, tmp
     assert "Mean per sequence" in out.read_text()
     assert main([str(tmp_path / "nowhere")]) == 2
     assert "has no runs/ folder" in capsys.readouterr().err
+    exported = tmp_path / "seeds.jsonl"
+    from dy3dgs.report.records import export_records
+    export_records(records_dir, exported)
+    assert main([str(exported)]) == 0 and "synth_box" in capsys.readouterr().out
 
 
 def test_an_older_record_without_the_seed_field_takes_it_from_its_run_folder(tmp_path):
