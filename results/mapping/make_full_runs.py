@@ -277,6 +277,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=str(REPO / "results" / "mapping"))
     parser.add_argument("--name", default="full_runs_tuning")
     parser.add_argument("--no-figures", action="store_true", help="tables only (the run folders are not needed)")
+    parser.add_argument("--figure-seeds", type=int, nargs="+", metavar="SEED",
+                        help="ghosting figures only for these generator seeds (each is ~1.5 MB; default: all)")
     args = parser.parse_args(argv)
     missing = [s for s in args.records if not Path(s).exists()]
     if missing:
@@ -289,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
         record = summary(mapped, tracking)
         for scene, seed in dict.fromkeys((scene, seed) for scene, seed, _ in mapped):
             runs = {loss: mapped.get((scene, seed, loss)) for loss in ("paper", "uniform")}
-            if args.no_figures or None in runs.values():
+            if args.no_figures or None in runs.values() or (args.figure_seeds and seed not in args.figure_seeds):
                 continue
             folders = {loss: Path(str(r.get("run_dir", ""))) for loss, r in runs.items()}
             absent = [f for f in folders.values() if not (f / "map.ply").is_file()]

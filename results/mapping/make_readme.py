@@ -5,8 +5,8 @@ files the experiment scripts wrote, so no figure in the README is typed by hand:
 
   GHOSTING_TABLE  ghosting*.json                (make_ghosting.py)
   TUNING_NOTE     tuning.md                     (make_tuning.py)
-  FULL_TABLE      full_runs_tuning*.json        (make_full_runs.py)
-  RASTER_NOTE     rasterizer_isa.json, bench_mapping*.json, full_runs_tuning*.json speed entries
+  FULL_TABLE      full_runs_tuning*.json, full_runs.json   (make_full_runs.py)
+  RASTER_NOTE     rasterizer_isa.json, bench_mapping*.json, full_runs*.json speed entries
 
 Run from the repository root:  python results/mapping/make_readme.py
 """
@@ -54,7 +54,8 @@ def full_table() -> str:
     parts = []
     for name, label in (("full_runs_tuning_low", "before: `mapping=low` (the former default), same tree"),
                         ("full_runs_tuning", "320x240 defaults without the hole fill"),
-                        ("full_runs_tuning_fill", "current default (with `fill_holes_at_finish`)")):
+                        ("full_runs_tuning_fill", "current default (with `fill_holes_at_finish`)"),
+                        ("full_runs", "current default on the reported seeds 0-2 (2026-12-20, quiet machine)")):
         r = load(f"{name}.json")
         if r is None:
             parts.append(f"{label}: not measured")
@@ -71,8 +72,28 @@ def full_table() -> str:
                          f"{m['optimised_keyframes']} / {m['keyframes']} | {m['gaussians']} |")
         for key, gain in r.get("gains", {}).items():
             lines.append(f"\npaper - uniform, {key}: {gain['psnr_gain_db_heldout']:+.2f} dB held-out")
+        lines += _scene_means(r["rows"])
         parts.append("\n".join(lines))
     return "\n\n".join(parts)
+
+
+def _scene_means(rows: list[dict]) -> list[str]:
+    """Lines of the per-scene means over generator seeds (held-out static PSNR per loss, and paper - uniform),
+    where a scene was run on more than one seed; nothing otherwise."""
+    by: dict[tuple[str, str], list[float]] = {}
+    for row in rows:
+        by.setdefault((row["scene"], row["loss"]), []).append(row["metrics"]["psnr_static_heldout"])
+    scenes = [scene for scene in dict.fromkeys(s for s, _ in by) if len(by.get((scene, "paper"), [])) > 1]
+    if not scenes:
+        return []
+    out = ["", "| scene (mean over seeds) | seeds | PSNR held-out, paper | uniform | paper - uniform |",
+           "| --- | --- | --- | --- | --- |"]
+    for scene in scenes:
+        paper, uniform = by[(scene, "paper")], by.get((scene, "uniform"), [])
+        mean_p = sum(paper) / len(paper)
+        mean_u = sum(uniform) / len(uniform) if uniform else float("nan")
+        out.append(f"| {scene} | {len(paper)} | {mean_p:.2f} dB | {mean_u:.2f} dB | {mean_p - mean_u:+.2f} dB |")
+    return out
 
 
 def raster_note() -> str:
@@ -94,7 +115,7 @@ def raster_note() -> str:
                      f"({low['gaussians']}) in the same session: default / low = "
                      f"{default['mapping_ms_per_kf_median'] / low['mapping_ms_per_kf_median']:.2f} (load "
                      f"{default['load_average_1min']:.1f} / {low['load_average_1min']:.1f}); target <= 430 ms.")
-    for name in ("full_runs_tuning", "full_runs_tuning_fill"):
+    for name in ("full_runs_tuning", "full_runs_tuning_fill", "full_runs"):
         r = load(f"{name}.json")
         for key, s in (r or {}).get("speed", {}).items():
             lines.append(f"- End-to-end FPS ({name}.json, {key}): {s['fps_end_to_end_mapping']:.2f} with mapping, "

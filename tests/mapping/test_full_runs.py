@@ -82,6 +82,9 @@ def test_a_failed_run_or_two_runs_in_a_cell_are_one_line_errors(tmp_path, full_r
     records.append_record(folder, _record(tmp_path / "b", "u1", "uniform", 22.0, 22.0, 7.0))
     assert full_runs.main([str(folder), "--out", str(tmp_path / "out")]) == 2
     assert "has no map.ply" in capsys.readouterr().err
+    # ... unless the figures are asked only for other seeds (each figure is ~1.5 MB: commit a few)
+    assert full_runs.main([str(folder), "--out", str(tmp_path / "out"), "--figure-seeds", "0"]) == 0
+    assert json.loads((tmp_path / "out" / "full_runs_tuning.json").read_text())["figures"] == {}
 
 
 def test_the_experiment_declares_the_runs_the_former_script_ran():
