@@ -6,6 +6,9 @@ deterministic; ours uses the same median so the two compare like for like), and 
 sequence; per scene the mean ± sample std of those medians over the seeds. The tracking-FPS ratio ours / peer
 comes only from runs that share a `timing_group` (measured one after the other in one script); elsewhere the
 table says the speeds were not measured side by side. Only scenes on which both ours and a peer ran are listed.
+The peer is monocular odometry without a map, so only our runs on that footing take part: no sensor depth
+(`results/rgbd_vs_mono.md` compares those with ours monocular) and no Gaussian map (a mapped run's trajectory is
+the same, its speed is not).
 """
 
 from __future__ import annotations
@@ -128,6 +131,15 @@ def _fps_ratios(table: PeerTable) -> list[str]:
     return lines
 
 
+def _same_footing_as_peers(run) -> bool:
+    """A peer's run, or one of ours that is monocular and tracking only (no `depth=sensor`, no Gaussian map)."""
+    if run.get("variant_method") != collate.OURS:
+        return True
+    gaussians = run.get("gaussians")
+    mapped = gaussians is not None and gaussians == gaussians  # not None, not NaN
+    return run.get("variant_depth") != "sensor" and not mapped
+
+
 def build_peer_table(frame) -> PeerTable:
     """The peer table from a prepare_records() frame (complete runs on data of known kind)."""
     runs = frame[frame["status"].isin([collate.OK, collate.FAILED]) & (frame["table_dataset"] != collate.UNKNOWN)] \
@@ -135,6 +147,8 @@ def build_peer_table(frame) -> PeerTable:
     empty = PeerTable(methods=[], ours=set(), scenes=[], seeds={}, cells={}, summary={})
     if not len(runs):
         return empty
+    if len(runs):
+        runs = runs[[_same_footing_as_peers(run) for _, run in runs.iterrows()]]
     peer_scenes = set(runs.loc[runs["variant_method"] != collate.OURS, "column"])
     our_scenes = set(runs.loc[runs["variant_method"] == collate.OURS, "column"])
     scenes = sorted(peer_scenes & our_scenes, key=collate.sequence_sort_key)

@@ -94,3 +94,21 @@ def test_the_fps_ratio_pairs_only_runs_of_the_same_timing_group(tmp_path):
     table = peers.build_peer_table(tables._frame([d]))
     assert table.fps_ratios == ["Ours (fused+single_pass) / DSO: 0.50x (median over 1 scene-seed pairs, range "
                                 "0.50-0.50; timing group(s) new)"]
+
+
+def test_only_our_monocular_tracking_only_runs_stand_beside_the_peer(records_dir):
+    """DSO is monocular and has no map: an RGB-D run of ours, or one that built a Gaussian map, is not in the table
+    (results/rgbd_vs_mono.md and the mapping results hold those)."""
+    for name, extra in (("rgbd", {"variant": {"method": "dy3dgs", "mask": "fused", "pose": "single_pass",
+                                              "flow": "dis", "depth": "sensor"}, "variant_depth": "sensor"}),
+                        ("mapped", {"gaussians": 48000, "loss": "uniform"})):
+        cfg = {"method": {"name": "dy3dgs"}, "seq": {"label": "synth_box", "frames": 300, "seed": 0}, "x": name}
+        h = config_hash(cfg)
+        append_record(records_dir, {
+            "run_id": h, "config_hash": h, "cell_hash": cell_identity(cfg), "status": "ok", "sequence": "synth_box",
+            "sequence_seed": 0, "repeat": 0, "data_kind": "synthetic", "ate_rmse_m": 0.001, "ate_alignment": "se3",
+            "frames_in_sequence": 300, "frames": 300, "lost_frames": 0, "tracking_fps": 30.0,
+            "variant": {"method": "dy3dgs", "mask": "fused", "pose": "single_pass", "flow": "dis",
+                        "loss": extra.pop("loss", "paper")}, **extra})
+    table = peers.build_peer_table(tables._frame([records_dir]))
+    assert table.methods == ["Ours (fused+single_pass)", "DSO"]
