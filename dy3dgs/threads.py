@@ -1,8 +1,7 @@
 """Threads: work computed ahead on the second core, and the thread pools of the numerical libraries.
 
 `run_ahead` produces the items of an iterator on a background thread, a bounded queue ahead of its consumer (the
-frame reader, and the image-only part of tracking, `Tracker.prepare`).
-
+frame reader, `dy3dgs.data.base.readable_frames`).
 
 numpy's BLAS (OpenBLAS) starts one thread per core for every matrix product. The tracker's products are small
 (bundle adjustment's Schur complement is at most ~50 x 50, its per-point blocks 3 x 3), so the threads cost more

@@ -147,8 +147,7 @@ def build_peer_table(frame) -> PeerTable:
     empty = PeerTable(methods=[], ours=set(), scenes=[], seeds={}, cells={}, summary={})
     if not len(runs):
         return empty
-    if len(runs):
-        runs = runs[[_same_footing_as_peers(run) for _, run in runs.iterrows()]]
+    runs = runs[[_same_footing_as_peers(run) for _, run in runs.iterrows()]]
     peer_scenes = set(runs.loc[runs["variant_method"] != collate.OURS, "column"])
     our_scenes = set(runs.loc[runs["variant_method"] == collate.OURS, "column"])
     scenes = sorted(peer_scenes & our_scenes, key=collate.sequence_sort_key)

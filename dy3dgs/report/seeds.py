@@ -113,8 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     source = Path(args.records)
     if not ((source / "runs").is_dir() or (source.is_file() and source.suffix == ".jsonl")):
         print(f"error: {args.records} has no runs/ folder and is no .jsonl export; pass the records_dir the sweep "
-              "wrote to "
-              "(e.g. DY3DGS_RECORDS=records/mask_seeds make ablation experiment=mask_seeds)", file=sys.stderr)
+              "wrote to (e.g. DY3DGS_RECORDS=records/mask_seeds make ablation experiment=mask_seeds)", file=sys.stderr)
         return 2
     _, text = seed_table(args.records, args.metric)
     print(text, end="")
