@@ -34,13 +34,20 @@
    L(f) = (1 - rho) a f^(a-1) / (b (1-f)^(b-1)) + rho (f clipped to [0.01, 0.99]) and the prior pi:
        P(M=1 | D_m, F_m) = L_F L_D pi / (L_F L_D pi + (1 - pi)).
    An object is dynamic when the posterior exceeds T = `threshold` (0.95).
-4. The mask is the union of the dynamic objects' candidate pixels, closed and with holes filled. With a dense
-   observed depth (sensor or network; not the monocular map depth, which renders the static scene and so
-   shows the background where a mover stands: `MaskInputs.depth0_from_map`) each object is then snapped to the depth segments of
-   frame t-1 (`depth_mask.depth_segments`): dense flow bleeds an object's motion onto the background around it,
-   and that halo lies on a background segment of which the object covers only a sliver, so pixels whose
-   segment overlaps the union by less than `segment_overlap` are dropped. Without one (monocular map
-   depth) the mask is shrunk by `halo_px` instead, about the width of that halo.
+4. The mask is the union of the dynamic objects' candidate pixels, closed and with holes filled. With a sensor's
+   dense depth each object is then snapped to the depth segments of frame t-1 (`depth_mask.depth_segments`):
+   dense flow bleeds an object's motion onto the background around it, and that halo lies on a background
+   segment of which the object covers only a sliver, so pixels whose segment overlaps the union by less than
+   `segment_overlap` are dropped. A network's depth (`depth=learned`) is smooth across object edges (it runs at
+   128x96, upsampled), so its segments leak from the object into the background and snapping to them dropped
+   most of the object (generated box scene, tuning seeds 10-11: IoU 0.26 snapped against 0.67):
+   `network_segment_overlap` (0 by default) replaces `segment_overlap` there. Without snapping (that, or the
+   monocular map depth, which renders the static scene and so shows the background where a mover stands:
+   `MaskInputs.depth0_from_map`) the mask is shrunk by `halo_px` instead, about the width of that halo, and
+   with a network's depth each connected object then loses its pixels farther than its own depth by more than
+   `depth_gate_rel` (`_gate_by_depth`): the wall in its halo and between a walker's legs, which blurred edges
+   do not cut but a median depth does (tuning seeds 10-11, 150 frames, IoU walking / balloon / box
+   0.607 / 0.705 / 0.665 -> 0.668 / 0.720 / 0.688 at 0.25; 0.15 took balloon down to 0.693).
 5. What the pose may use. T = 0.95 makes the mask cautious: an object is called dynamic only when that is near
    certain. The pose needs the opposite guarantee, pixels that are surely static, because a mover taken for
    static drags the pose along with it (and the map points seeded on it keep doing so) while a static pixel
@@ -144,6 +151,8 @@ class FusedMask(MaskStrategy):
     max_objects: largest k tried; max_samples: candidate pixels K-means sees (subsampled, for speed);
     min_object_frac: objects smaller than this fraction of the image are dropped;
     segment_overlap: snap to depth segments covered at least this much by the mask (0 = no snapping);
+    network_segment_overlap: the same when the depth is a network's (step 4);
+    depth_gate_rel: with a network's depth, drop object pixels farther than the object by this fraction (0 = off);
     halo_px: without a dense depth to snap to, shrink the mask by this many pixels instead (the flow's halo);
     texture_percentile: a pixel's flow evidence weighs fully when its texture (structure-tensor minimum
     eigenvalue) reaches this percentile of the frame's, proportionally less below (null = all pixels weigh 1);
@@ -157,6 +166,8 @@ class FusedMask(MaskStrategy):
                  depth_static_sharpness: float = 12.0, flow_miss: float = 0.2, depth_miss: float = 0.6, soft_factor: float = 0.6, objects: int | None = None,
                  max_objects: int = 4, max_samples: int = 1500, min_object_frac: float = 0.002,
                  segment_overlap: float = 0.5, halo_px: int = 4, texture_percentile: float | None = 50.0,
+                 network_segment_overlap: float = 0.0,
+                 depth_gate_rel: float = 0.25,
                  flow: dict | None = None, depth: dict | None = None, seed: int = 0) -> None:
         if not 0.0 < threshold < 1.0:
             raise ConfigError(f"mask.threshold={threshold} must be in (0, 1) (the paper uses 0.95)")
@@ -176,13 +187,18 @@ class FusedMask(MaskStrategy):
         self.flow_static_sharpness, self.depth_static_sharpness = flow_static_sharpness, depth_static_sharpness
         self.soft_factor, self.objects, self.max_objects = soft_factor, objects, max_objects
         self.max_samples, self.min_object_frac = max_samples, min_object_frac
-        if not 0 <= segment_overlap < 1:
-            raise ConfigError(f"mask.segment_overlap={segment_overlap} must be in [0, 1) (0 = no snapping)")
+        for key, value in (("segment_overlap", segment_overlap), ("network_segment_overlap", network_segment_overlap)):
+            if not 0 <= value < 1:
+                raise ConfigError(f"mask.{key}={value} must be in [0, 1) (0 = no snapping)")
         self.segment_overlap, self.halo_px = segment_overlap, halo_px
+        self.network_segment_overlap = network_segment_overlap
         if texture_percentile is not None and not 0 < texture_percentile <= 100:
             raise ConfigError(f"mask.texture_percentile={texture_percentile} must be in (0, 100], or null for no "
                               "texture weighting")
         self.texture_percentile = texture_percentile
+        if depth_gate_rel < 0:
+            raise ConfigError(f"mask.depth_gate_rel={depth_gate_rel} must be >= 0 (0 = no depth gate)")
+        self.depth_gate_rel = float(depth_gate_rel)
         self._texture_cache: tuple[np.ndarray, np.ndarray] | None = None  # (image, its weights), the last one
         self.flow_cue = FlowMask(**(flow or {}))
         self.depth_cue = DepthMask(**(depth or {}))
@@ -262,11 +278,16 @@ class FusedMask(MaskStrategy):
         if not accepted.any():
             mask = empty
         mask = fill_holes(clean_mask(mask, 0, 7, int(self.min_object_frac * h * w)))
-        if self.segment_overlap > 0 and segments is not None and mask.any():
-            mask = self._snap_to_segments(mask, segments)
-        elif self.halo_px > 0 and mask.any():
-            kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * self.halo_px + 1, 2 * self.halo_px + 1))
-            mask = cv2.erode(mask.astype(np.uint8), kernel).astype(bool)
+        # a network's depth is smooth across object edges: its segments leak into the background (step 4)
+        overlap = self.network_segment_overlap if self.depth_cue.depth_source is not None else self.segment_overlap
+        if overlap > 0 and segments is not None and mask.any():
+            mask = self._snap_to_segments(mask, segments, overlap)
+        elif mask.any():
+            if self.halo_px > 0:
+                kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * self.halo_px + 1, 2 * self.halo_px + 1))
+                mask = cv2.erode(mask.astype(np.uint8), kernel).astype(bool)
+            if self.depth_gate_rel > 0 and observed_depth is not None:
+                mask = self._gate_by_depth(mask, flow_mask, observed_depth)
         # for the pose, the cautious T = 0.95 verdict is not enough (MaskResult.pose_exclude, step 5)
         exclude = mask | flow_mask
         if depth_mask is None:
@@ -308,13 +329,32 @@ class FusedMask(MaskStrategy):
         prior[tracked] = self.stay * p[tracked] + self.prior * (1.0 - p[tracked])
         return np.clip(prior, 1e-3, 1.0 - 1e-3)
 
-    def _snap_to_segments(self, mask: np.ndarray, segments: tuple[int, np.ndarray]) -> np.ndarray:
+    def _gate_by_depth(self, mask: np.ndarray, flow_mask: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """Drop the pixels of each connected object of `mask` that lie farther than its own depth by more than
+        `depth_gate_rel` (relative): the background the flow's halo and the gaps between a walker's legs put into
+        it. An object's depth is the median observed depth (HxW metres, 0 = unknown) over its pixels the flow cue
+        flagged (its moving core), or over all of them when the cue flagged none."""
+        count, objects = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+        known = depth > 0
+        keep = mask.copy()
+        for label in range(1, count):
+            body = objects == label
+            core = body & flow_mask & known
+            if core.sum() < 20:
+                core = body & known
+            if core.sum() < 20:
+                continue
+            limit = float(np.median(depth[core])) * (1.0 + self.depth_gate_rel)
+            keep[body & known & (depth > limit)] = False
+        return clean_mask(keep, 3, 0, int(self.min_object_frac * mask.size))
+
+    def _snap_to_segments(self, mask: np.ndarray, segments: tuple[int, np.ndarray], overlap: float) -> np.ndarray:
         """Drop mask pixels on depth segments (of a dense depth) the mask covers less than `segment_overlap` of
         (see step 4); pixels without a segment (edges, unknown depth) are kept."""
         count, labels = segments
         area = np.bincount(labels.ravel(), minlength=count)
         covered = np.bincount(labels.ravel(), weights=mask.ravel().astype(np.float64), minlength=count)
-        keep = covered >= self.segment_overlap * np.maximum(area, 1)
+        keep = covered >= overlap * np.maximum(area, 1)
         keep[0] = True
         snapped = mask & keep[labels]
         return clean_mask(snapped, 3, 5, int(self.min_object_frac * mask.size))

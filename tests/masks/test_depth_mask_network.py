@@ -94,3 +94,20 @@ def test_a_source_without_map_references_leaves_the_mask_as_it_was(network_pair)
     cue.attach_depth_source(object())  # e.g. SensorDepth: no reference_for
     assert cue.depth_source is None
     assert np.array_equal(cue(inputs).mask, DepthMask()(inputs).mask)
+
+
+def test_a_network_depth_is_not_used_to_snap_the_mask(network_pair, monkeypatch):
+    """A network's depth is smooth across object edges (it runs at 128x96): its depth segments leak into the
+    background, and snapping the mask to them dropped most of the object (generated box scene, tuning seeds
+    10-11: fused IoU 0.26 snapped, 0.67 not). With a network source the mask is shrunk by `halo_px` instead;
+    a sensor's depth (no source attached) is still snapped to."""
+    inputs, static_map, truth = network_pair
+    snapped = []
+    original = FusedMask._snap_to_segments
+    monkeypatch.setattr(FusedMask, "_snap_to_segments",
+                        lambda self, *a: snapped.append(True) or original(self, *a))
+    fused = FusedMask()
+    fused.attach_depth_source(RememberingSource(inputs.depth0, static_map))
+    assert mask_scores(fused(inputs).mask, truth).iou > 0.8 and not snapped
+    FusedMask()(inputs)
+    assert snapped

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import cv2
 import numpy as np
 import pytest
 
@@ -105,3 +106,18 @@ def test_texture_weights_plain_areas_down_and_can_be_switched_off():
 def test_bad_temporal_or_texture_options_are_config_errors(options):
     with pytest.raises(ConfigError, match="mask."):
         build("mask", {"name": "fused", **options})
+
+
+def test_the_depth_gate_drops_the_background_in_an_objects_halo_and_keeps_the_object():
+    """A walker 1 m away whose mask bled 6 px onto the wall 3 m behind (the flow's halo): the gate cuts the
+    halo at the object's own depth; a second, farther object keeps its pixels (each object its own depth)."""
+    h, w = 120, 160
+    depth = np.full((h, w), 3.0, np.float32)
+    depth[30:90, 30:60] = 1.0  # the near walker
+    depth[40:80, 110:130] = 2.5  # a walker farther away, in front of the same wall
+    truth = depth < 2.9
+    grown = cv2.dilate(truth.astype(np.uint8), np.ones((13, 13), np.uint8)).astype(bool)  # + 6 px of halo
+    core = cv2.erode(truth.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)  # what the flow flagged
+    gated = FusedMask(depth_gate_rel=0.15)._gate_by_depth(grown, core, depth)
+    assert (gated & truth).sum() >= 0.97 * truth.sum()
+    assert (gated & ~truth).sum() <= 0.05 * (grown & ~truth).sum()
