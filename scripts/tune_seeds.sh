@@ -6,13 +6,15 @@
 #   python scripts/tune_compare.py base NAME ...     -> a markdown table of ATE per run and mean per scene
 #
 # Runs already summarised are skipped, so an interrupted set resumes. Monocular, mapping off, 300 frames: what
-# the peer table runs. TUNE_DIR overrides the output folder, PYTHON the interpreter.
+# the peer table runs. TUNE_DIR overrides the output folder, PYTHON the interpreter, TUNE_FRAMES the frame count (150
+# renders the same camera path at twice the speed per frame: a faster camera).
 set -euo pipefail
 [ $# -ge 1 ] || { echo "usage: $0 NAME [key=value ...]" >&2; exit 2; }
 name=$1; shift
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=${TUNE_DIR:-$root/tuning}/$name
 python=${PYTHON:-python}
+frames=${TUNE_FRAMES:-300}
 mkdir -p "$out"
 handheld=../shared/data/real/handheld_trajectory/groundtruth.txt
 {
@@ -24,7 +26,7 @@ handheld=../shared/data/real/handheld_trajectory/groundtruth.txt
   if [ "$kind" = handheld ]; then tag=hh_$scene; extra=("+seq.knobs.trajectory=$handheld"); fi
   file=$out/${tag}_${seed}.txt
   [ -s "$file" ] && continue
-  echo "cd '$root' && '$python' bench.py seq=synth_$scene seq.seed=$seed seq.frames=300 mapping.enabled=false \
+  echo "cd '$root' && '$python' bench.py seq=synth_$scene seq.seed=$seed seq.frames=$frames mapping.enabled=false \
 save_figures=false ${extra[*]} hydra.run.dir='$out/runs/${tag}_${seed}' records_dir='$out/records' $* \
 > '$file.log' 2>&1; tail -n1 '$file.log' > '$file.tmp' && mv '$file.tmp' '$file'"
 done | xargs -P 2 -I{} bash -c {}

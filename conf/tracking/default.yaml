@@ -19,6 +19,12 @@ cell_px: 8                  # one point track per cell of this size (px)
 splat_px: 2                 # half-size of each map point's square in the map depth (px)
 init_min_flow_px: 6.0       # two-view initialisation waits for this median track motion (px)
 init_min_parallax_deg: 1.0  # ... and this median triangulation angle (degrees)
+init_max_direction_spread_deg: 45.0  # ... and halves of its tracks agreeing on the translation direction to this (deg;
+                            # null = no test) ...
+init_restart_below: 150     # ... and restarts from the current frame when fewer of its tracks are left (0 = never).
+                            # Both on (vs off), tuning seeds 10-13 + handheld 10/11, mean over 8 scenes: 300 frames
+                            # 1.06 -> 1.02 cm; 150 frames (twice the camera speed) 1.76 -> 0.84 cm, walking 7.92 ->
+                            # 1.30 (starts 30-96 deg off the true direction, or none; tune_seeds.sh, TUNE_FRAMES)
 max_rotation_deg: 20.0      # a larger rotation between consecutive frames is a tracking failure
 max_step_factor: 6.0        # a translation step this many times the recent median is a failure
 reinit_after: 3             # consecutive failures before a monocular map is rebuilt

@@ -83,11 +83,15 @@ class InitialisationConfig:
     many frames without a two-view start, a camera whose tracks moved less than init_still_px (px, median), or
     that a pure rotation explains to init_turn_px, starts the map from unit-depth points instead (0 = never);
     init_rotation_ratio: no two-view start while a pure rotation explains the tracks to this fraction of their
-    median motion (or to init_turn_px); reinit_after: consecutive lost frames before the map is
-    rebuilt."""
+    median motion (or to init_turn_px); init_max_direction_spread_deg: no two-view start while halves of its
+    tracks disagree on the translation direction by more than this (degrees; None = no test);
+    init_restart_below: the reference keyframe is replaced by the current frame when fewer of its tracks are
+    left (0 = never); reinit_after: consecutive lost frames before the map is rebuilt."""
 
     init_min_flow_px: float = 6.0
     init_min_parallax_deg: float = 1.0
+    init_max_direction_spread_deg: float | None = 45.0
+    init_restart_below: int = 150
     init_motion_px: float = 0.0
     init_still_after: int = 60
     init_still_px: float = 1.5

@@ -6,6 +6,15 @@ matrix then gives the relative pose, triangulation the points, and the scale is 
 depth is `init_scale` (1 at the very start, the old map's median depth after a relocalisation, so a restarted
 map keeps roughly the old scale). The frames between the two views are re-posed by PnP on the new points.
 
+Two guards keep a fast or crowded start from fixing a wrong map for good (measured on the generated walking scene
+rendered at 150 frames, twice the camera speed per frame: starts 30-96 degrees off the true translation
+direction, from which bundle adjustment did not recover, and a start that never came):
+- `init_max_direction_spread_deg`: halves of the inlier tracks must agree on the translation direction
+  (`two_view.direction_spread_deg`); while they do not, the baseline is a guess and the start waits;
+- `init_restart_below`: when fewer of the reference's tracks than that are left (they leave the view or slip
+  before the baseline grows), the current frame becomes the reference, with fresh tracks
+  (`restart_reference`); the frames before keep the reference's pose unless the start can re-pose them.
+
 A camera that stays still (or only turns) never gives two views that parallax: after `init_still_after` frames,
 if the tracks moved less than `init_still_px` or a pure rotation explains them to `init_turn_px`, the map
 starts from unit-depth points
@@ -60,6 +69,7 @@ class MonocularInitialiser:
         self.reference: int | None = None
         self.history: list[tuple[int, np.ndarray, np.ndarray]] = []  # (frame index, track ids, (n, 2) positions)
         self.init_scale = 1.0
+        self.restarts = 0  # reference restarts (`restart_reference`), for the run's metrics
 
     @property
     def active(self) -> bool:
@@ -87,13 +97,18 @@ class MonocularInitialiser:
             return None
         ids_ref, uv_ref = tracks.observations[ref]
         common, i_now, i_ref = np.intersect1d(tracks.ids, ids_ref, return_indices=True)
-        if len(common) < 60:
+        if len(common) < max(60, self.config.init_restart_below):
+            # the reference's tracks are dying out (a fast camera leaves their view, or they slip) before two views
+            # could fix the map: a start on the few left is a guess, and without a restart none ever comes
+            if self.config.init_restart_below > 0:
+                self.restart_reference(index, timestamp, gray, refine_gray)
             return None
         uv0, uv1 = uv_ref[i_ref], tracks.positions[i_now]
         init = None
         median_flow = float(np.median(np.linalg.norm(uv1 - uv0, axis=1)))
         if median_flow >= self.config.init_min_flow_px and not self.only_turned(uv0, uv1, median_flow):
-            init = two_view_initialise(uv0, uv1, K, 1.0, 60, self.config.init_min_parallax_deg)
+            init = two_view_initialise(uv0, uv1, K, 1.0, 60, self.config.init_min_parallax_deg,
+                                       max_direction_spread_deg=self.config.init_max_direction_spread_deg)
         if init is None:
             still_after = self.config.init_still_after
             if still_after <= 0 or len(self.history) < still_after:
@@ -121,6 +136,26 @@ class MonocularInitialiser:
             tracks.observe(index)
         self.history = []
         return velocity
+
+    def restart_reference(self, index: int, timestamp: float, gray: np.ndarray,
+                          refine_gray: np.ndarray | None) -> None:
+        """Make frame `index` (its record the last stored frame) the initialisation's reference keyframe in place
+        of the old one: at the old one's pose (no pose is known in between), with the tracks still alive and fresh
+        ones in the cells they left. The old reference leaves the keyframe list, so that it does not take a fixed
+        slot of the first bundle adjustment; the frames stored against it keep its pose."""
+        tracks = self.map.tracks
+        T_ref = self.map.kf_poses[self.reference]
+        self.map.keyframe_indices.remove(self.reference)
+        tracks.forget_keyframe(self.reference)
+        self.map.frames.pop()
+        self.map.add_keyframe(index, T_ref, refine_gray)
+        self.map.frames.append((timestamp, index, np.eye(4)))
+        tracks.spawn(self.map.proc.height, self.map.proc.width, self.cell_px, gray)
+        tracks.observe(index)
+        # the history stays: tracks that lived through the restart get points at the start, and the frames
+        # before it are re-posed on them with the rest (`repose_history`)
+        self.reference = index
+        self.restarts += 1
 
     def only_turned(self, uv0: np.ndarray, uv1: np.ndarray, median_flow: float) -> bool:
         """Do the (n, 2) tracks moved `median_flow` px (median) show no parallax worth triangulating: a pure

@@ -63,11 +63,33 @@ def essential_pose(p0: np.ndarray, p1: np.ndarray, K: np.ndarray, ransac_px: flo
     return best
 
 
+def direction_spread_deg(T_c1_c0: np.ndarray, p0: np.ndarray, p1: np.ndarray, K: np.ndarray,
+                         ransac_px: float, seed: int = 0) -> float:
+    """How well the (m, 2) inlier correspondences determine the translation direction of `T_c1_c0`: the
+    largest angle (degrees) between it and the direction that each half of them alone gives (a random split,
+    `seed`), or 180 when a half gives no pose. With a short baseline among noisy or moving tracks the direction
+    is a guess that a handful of points decide (measured: inits 30-96 degrees off the true direction on the
+    walking scene, from which bundle adjustment did not recover); two halves of the same static scene then
+    disagree, where a well-conditioned start has them agree within a few degrees."""
+    order = np.random.default_rng(seed).permutation(len(p0))
+    t = T_c1_c0[:3, 3] / max(np.linalg.norm(T_c1_c0[:3, 3]), 1e-12)
+    worst = 0.0
+    for half in (order[: len(order) // 2], order[len(order) // 2:]):
+        solved = essential_pose(p0[half], p1[half], K, ransac_px)
+        if solved is None:
+            return 180.0
+        t_half = solved[2].ravel() / max(np.linalg.norm(solved[2]), 1e-12)
+        worst = max(worst, float(np.degrees(np.arccos(np.clip(t_half @ t, -1.0, 1.0)))))
+    return worst
+
+
 def two_view_initialise(uv0: np.ndarray, uv1: np.ndarray, K: np.ndarray, ransac_px: float = 1.0,
                         min_points: int = 60, min_parallax_deg: float = 1.0,
-                        max_reprojection_px: float = 2.0) -> TwoViewResult | None:
+                        max_reprojection_px: float = 2.0,
+                        max_direction_spread_deg: float | None = None) -> TwoViewResult | None:
     """(m, 2) pixels in frames 0 and 1 -> TwoViewResult, or None when the geometry is too weak (few inliers,
-    too little parallax, e.g. a pure rotation)."""
+    too little parallax, e.g. a pure rotation, or - with `max_direction_spread_deg` - a translation direction
+    that halves of the inliers disagree on by more than that: `direction_spread_deg`)."""
     if len(uv0) < min_points:
         return None
     p0, p1 = uv0.astype(np.float64), uv1.astype(np.float64)
@@ -92,6 +114,9 @@ def two_view_initialise(uv0: np.ndarray, uv1: np.ndarray, K: np.ndarray, ransac_
     if median_parallax < min_parallax_deg:
         return None
     T, points = refine_two_view(T, X0[good], p0[good], p1[good], K)
+    if max_direction_spread_deg is not None and \
+            direction_spread_deg(T, p0[good], p1[good], K, ransac_px) > max_direction_spread_deg:
+        return None
     return TwoViewResult(T, points, good, median_parallax)
 
 

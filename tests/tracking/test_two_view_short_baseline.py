@@ -34,3 +34,24 @@ def test_two_view_initialise_recovers_the_short_baseline_motion():
     init = two_view_initialise(uv0, uv1, K, 1.0, 60, 0.3)
     assert init is not None
     assert float(init.T_c1_c0[:3, 3] @ direction) > 0.95
+
+
+def test_halves_of_the_tracks_agree_on_a_determined_direction_and_not_on_noise():
+    """direction_spread_deg: on a 6 cm baseline (1.1-1.4 degrees of parallax) halves of 600 tracks give the
+    same direction to a few degrees; on 5 mm, which the 0.5 px noise buries, they point anywhere."""
+    from dy3dgs.tracking.two_view import direction_spread_deg
+
+    for seed in range(3):
+        T = np.eye(4)
+        uv0, uv1, K, T[:3, 3] = short_baseline_pair(seed, baseline_m=0.06)
+        assert direction_spread_deg(T, uv0, uv1, K, 1.0) < 10.0
+        uv0, uv1, K, T[:3, 3] = short_baseline_pair(seed, baseline_m=0.005, noise_px=0.5)
+        assert direction_spread_deg(T, uv0, uv1, K, 1.0) > 30.0
+
+
+def test_two_view_initialise_waits_while_the_direction_is_undetermined():
+    uv0, uv1, K, _ = short_baseline_pair(0, baseline_m=0.005, noise_px=0.5)
+    assert two_view_initialise(uv0, uv1, K, 1.0, 60, 0.0, max_direction_spread_deg=10.0) is None
+    uv0, uv1, K, direction = short_baseline_pair(0, baseline_m=0.06)
+    init = two_view_initialise(uv0, uv1, K, 1.0, 60, 0.3, max_direction_spread_deg=10.0)
+    assert init is not None and float(init.T_c1_c0[:3, 3] @ direction) > 0.95
