@@ -6,11 +6,13 @@
 # records apart, then write results/depth_network/mask_ablation.{md,csv} from them:
 #   DY3DGS_RECORDS=records/depth_mask_ablation make ablation experiment=depth_mask_ablation
 #   python -m dy3dgs.depth.mask_ablation records/depth_mask_ablation --out results/depth_network
-# The committed table ran depth=learned on every cell and depth=map with mask=fused on seed 100 only (a
-# command-line value replaces the axis of the same name):
+# The committed table (records in results/records/depth_mask_ablation.jsonl, written from them with
+# `python -m dy3dgs.depth.mask_ablation results/records/depth_mask_ablation.jsonl --out results/depth_network`) ran
+# depth=learned on every cell and depth=map with mask=flow,fused (a command-line value replaces the axis of the
+# same name):
 #   DY3DGS_RECORDS=records/depth_mask_ablation make ablation experiment=depth_mask_ablation OVERRIDES=depth=learned
 #   DY3DGS_RECORDS=records/depth_mask_ablation make ablation experiment=depth_mask_ablation \
-#       OVERRIDES="depth=map mask=fused seq.seed=100"
+#       OVERRIDES="depth=map mask=flow,fused"
 seq:
   frames: 150
 save_figures: false
