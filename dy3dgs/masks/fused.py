@@ -44,7 +44,7 @@
    `network_segment_overlap` (0 by default) replaces `segment_overlap` there. Without snapping (that, or the
    monocular map depth, which renders the static scene and so shows the background where a mover stands:
    `MaskInputs.depth0_from_map`) the mask is shrunk by `halo_px` instead, about the width of that halo, and
-   with a network's depth each connected object then loses its pixels farther than its own depth by more than
+   with an observed depth (a network's; a sensor's only when too sparse to segment) each connected object then loses its pixels farther than its own depth by more than
    `depth_gate_rel` (`_gate_by_depth`): the wall in its halo and between a walker's legs, which blurred edges
    do not cut but a median depth does (tuning seeds 10-11, 150 frames, IoU walking / balloon / box
    0.607 / 0.705 / 0.665 -> 0.668 / 0.720 / 0.688 at 0.25; 0.15 took balloon down to 0.693).
@@ -152,7 +152,8 @@ class FusedMask(MaskStrategy):
     min_object_frac: objects smaller than this fraction of the image are dropped;
     segment_overlap: snap to depth segments covered at least this much by the mask (0 = no snapping);
     network_segment_overlap: the same when the depth is a network's (step 4);
-    depth_gate_rel: with a network's depth, drop object pixels farther than the object by this fraction (0 = off);
+    depth_gate_rel: where the mask was not snapped but an observed depth exists (a network's, or a sensor's too
+        sparse to segment), drop object pixels farther than the object by this fraction (0 = off);
     halo_px: without a dense depth to snap to, shrink the mask by this many pixels instead (the flow's halo);
     texture_percentile: a pixel's flow evidence weighs fully when its texture (structure-tensor minimum
     eigenvalue) reaches this percentile of the frame's, proportionally less below (null = all pixels weigh 1);
@@ -349,7 +350,7 @@ class FusedMask(MaskStrategy):
         return clean_mask(keep, 3, 0, int(self.min_object_frac * mask.size))
 
     def _snap_to_segments(self, mask: np.ndarray, segments: tuple[int, np.ndarray], overlap: float) -> np.ndarray:
-        """Drop mask pixels on depth segments (of a dense depth) the mask covers less than `segment_overlap` of
+        """Drop mask pixels on depth segments (of a dense depth) the mask covers less than `overlap` of
         (see step 4); pixels without a segment (edges, unknown depth) are kept."""
         count, labels = segments
         area = np.bincount(labels.ravel(), minlength=count)

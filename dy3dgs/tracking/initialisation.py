@@ -69,7 +69,7 @@ class MonocularInitialiser:
         self.reference: int | None = None
         self.history: list[tuple[int, np.ndarray, np.ndarray]] = []  # (frame index, track ids, (n, 2) positions)
         self.init_scale = 1.0
-        self.restarts = 0  # reference restarts (`restart_reference`), for the run's metrics
+        self.restarts = 0  # how many times `restart_reference` replaced the reference (tests, diagnostics)
 
     @property
     def active(self) -> bool:
@@ -142,7 +142,8 @@ class MonocularInitialiser:
         """Make frame `index` (its record the last stored frame) the initialisation's reference keyframe in place
         of the old one: at the old one's pose (no pose is known in between), with the tracks still alive and fresh
         ones in the cells they left. The old reference leaves the keyframe list, so that it does not take a fixed
-        slot of the first bundle adjustment; the frames stored against it keep its pose."""
+        slot of the first bundle adjustment; the frames stored against it keep its pose unless the start re-poses
+        them (`repose_history`, on the tracks that lived through the restart)."""
         tracks = self.map.tracks
         T_ref = self.map.kf_poses[self.reference]
         self.map.keyframe_indices.remove(self.reference)
