@@ -1,13 +1,15 @@
 """The compiled rasterizer against itself: the portable SSE2 build vs the AVX2 build (dy3dgs/mapping/render/
-cpu_renderer.py, isa_flags), forward + backward at 320x240 with 20k Gaussians and 2 cameras (a mapping step).
+cpu_renderer.py, isa_flags), or (--against COMMIT) this tree's kernel source vs that commit's, forward + backward
+at 320x240 with 20k Gaussians and 2 cameras (a mapping step), and the forward pass alone.
 
 The two builds register the same torch ops, so each runs in its own process; the processes alternate
-(baseline, avx2, baseline, avx2, ...) so a change of the shared machine's load hits both alike. Also checks that
-both builds render the same image (max abs difference). torch threads = 1, as the mapper runs. The timed step is
+(A, B, A, B, ...) so a change of the shared machine's load hits both alike. Also checks that both builds render
+the same image (max abs difference). torch threads = 1, as the mapper runs. The timed step is
 benchmarks/bench_rasterizer.py's (`fwd_bwd_step`), on two cameras.
 
 Run from the repository root:  python results/mapping/make_rasterizer_isa.py [--pairs 3]
-Writes results/mapping/rasterizer_isa.json.
+  -> results/mapping/rasterizer_isa.json
+or:  python results/mapping/make_rasterizer_isa.py --against f1946bd --out results/mapping/rasterizer_rows.json
 """
 
 from __future__ import annotations
@@ -24,13 +26,19 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 
 # One process: one build of the rasterizer (DY3DGS_RASTER_ISA), timed on benchmarks/bench_rasterizer.py's step.
-# argv: steps, where to save the rendered images, the benchmarks folder.
+# argv: steps, where to save the rendered images, the benchmarks folder, and optionally another kernel source
+# (built under its own extension name, so the cache of this tree's build is left alone).
 CHILD = r"""
 import sys, time, statistics, torch
+from pathlib import Path
 torch.set_num_threads(1)
 sys.path.insert(0, sys.argv[3])
 from bench_rasterizer import GAUSSIANS, HEIGHT, WIDTH, fwd_bwd_step
 from dy3dgs.mapping.render import cpu_renderer
+from dy3dgs.mapping.render.scenes import random_scene
+if len(sys.argv) > 4:
+    cpu_renderer.SOURCE = Path(sys.argv[4])
+    cpu_renderer.EXTENSION_NAME += "_reference"
 r = cpu_renderer.CpuRenderer()
 assert r.compiled, "the C++ rasterizer did not build"
 step = fwd_bwd_step(r, WIDTH, HEIGHT, GAUSSIANS, cameras=2)
@@ -39,7 +47,12 @@ times = []
 for _ in range(int(sys.argv[1])):
     t = time.perf_counter(); step(); times.append(time.perf_counter() - t)
 torch.save(step(), sys.argv[2])
-print(1e3 * statistics.median(times), cpu_renderer.EXTENSION_NAME)
+scene = random_scene(GAUSSIANS, WIDTH, HEIGHT, cameras=2, pixel_size=(0.5, 3.0), seed=0)
+forward = []
+with torch.no_grad():
+    for _ in range(int(sys.argv[1])):
+        t = time.perf_counter(); r.rasterize(*scene.args(), render_mode="RGB+D"); forward.append(time.perf_counter() - t)
+print(1e3 * statistics.median(forward), 1e3 * statistics.median(times), cpu_renderer.EXTENSION_NAME)
 """
 
 
@@ -47,34 +60,56 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--pairs", type=int, default=3)
     parser.add_argument("--steps", type=int, default=8)
-    parser.add_argument("--out", default=str(REPO / "results" / "mapping" / "rasterizer_isa.json"))
+    parser.add_argument("--against", default=None, metavar="COMMIT",
+                        help="compare this tree's kernel with COMMIT's (both with this CPU's ISA flags)")
+    parser.add_argument("--out", default=None, help="default results/mapping/rasterizer_isa.json")
     args = parser.parse_args()
     import torch
 
     from dy3dgs.report.records import provenance
 
-    runs = {"baseline": [], "avx2": []}
+    source = "dy3dgs/mapping/render/csrc/rasterize.cpp"
+    if args.against:
+        labels = (f"reference {args.against}", "this tree")
+    else:
+        labels = ("baseline", "avx2")
+    forward, runs = {k: [] for k in labels}, {k: [] for k in labels}
     names = {}
     with tempfile.TemporaryDirectory() as tmp:
+        extra = {labels[0]: [], labels[1]: []}
+        if args.against:
+            reference = Path(tmp) / "rasterize_reference.cpp"
+            reference.write_bytes(subprocess.run(["git", "show", f"{args.against}:{source}"], cwd=REPO, check=True,
+                                                 capture_output=True).stdout)
+            extra[labels[0]] = [str(reference)]
         for _ in range(args.pairs):
-            for isa in runs:
-                env = dict(os.environ, DY3DGS_RASTER_ISA="baseline" if isa == "baseline" else "auto")
-                image = Path(tmp) / f"{isa}.pt"
+            for label in labels:
+                env = dict(os.environ, DY3DGS_RASTER_ISA="baseline" if label == "baseline" else "auto")
+                image = Path(tmp) / f"{labels.index(label)}.pt"
                 out = subprocess.run([sys.executable, "-c", CHILD, str(args.steps), str(image),
-                                      str(REPO / "benchmarks")], cwd=REPO,
+                                      str(REPO / "benchmarks"), *extra[label]], cwd=REPO,
                                      env=env, check=True, capture_output=True, text=True).stdout.split()
-                runs[isa].append(float(out[-2]))
-                names[isa] = out[-1]
-        diff = float((torch.load(Path(tmp) / "baseline.pt") - torch.load(Path(tmp) / "avx2.pt")).abs().max())
+                forward[label].append(float(out[-3]))
+                runs[label].append(float(out[-2]))
+                names[label] = out[-1]
+        diff = float((torch.load(Path(tmp) / "0.pt") - torch.load(Path(tmp) / "1.pt")).abs().max())
     medians = {k: statistics.median(v) for k, v in runs.items()}
-    record = {"what": "rasterizer forward+backward, 320x240, 20k Gaussians, 2 cameras, RGB+D, torch threads 1",
-              "ms_per_step_runs": runs, "ms_per_step_median": medians, "extension": names,
-              "speedup_avx2_over_baseline": medians["baseline"] / medians["avx2"],
+    forward_medians = {k: statistics.median(v) for k, v in forward.items()}
+    a, b = labels
+    record = {"what": "rasterizer forward+backward (and forward alone), 320x240, 20k Gaussians, 2 cameras, RGB+D, "
+                      "torch threads 1", "compared": list(labels),
+              "ms_per_step_runs": runs, "ms_per_step_median": medians,
+              "forward_ms_runs": forward, "forward_ms_median": forward_medians, "extension": names,
+              "speedup_fwd_bwd": medians[a] / medians[b], "speedup_forward": forward_medians[a] / forward_medians[b],
               "max_abs_image_difference": diff, "load_average_1min": os.getloadavg()[0],
-              "command": "python results/mapping/make_rasterizer_isa.py", **provenance()}
-    Path(args.out).write_text(json.dumps(record, indent=2) + "\n")
-    print(json.dumps({k: record[k] for k in ("ms_per_step_median", "speedup_avx2_over_baseline",
-                                              "max_abs_image_difference", "load_average_1min")}))
+              "command": "python results/mapping/make_rasterizer_isa.py"
+                         + (f" --against {args.against} --out {args.out}" if args.against else ""), **provenance()}
+    if not args.against:  # the key results/mapping/make_readme.py reads
+        record["speedup_avx2_over_baseline"] = record["speedup_fwd_bwd"]
+    out = Path(args.out) if args.out else REPO / "results" / "mapping" / "rasterizer_isa.json"
+    out.write_text(json.dumps(record, indent=2) + "\n")
+    print(json.dumps({k: record[k] for k in ("ms_per_step_median", "forward_ms_median", "speedup_fwd_bwd",
+                                              "speedup_forward", "max_abs_image_difference", "load_average_1min")}))
 
 
 if __name__ == "__main__":

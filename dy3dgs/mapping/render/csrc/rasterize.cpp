@@ -6,10 +6,11 @@
 // before the Gaussian that takes T below t_min. Outputs are blended features (colours and/or depth) and T_final.
 //
 // Work is split by tile (one OpenMP task each, dynamically scheduled because list lengths vary a lot). Inside a
-// tile the loop runs Gaussian by Gaussian over only the pixels of the chord of its alpha >= alpha_min ellipse in
-// each row (see Footprint): pixels outside it would be rejected by the alpha test anyway, so the result is that
-// of gsplat's per-pixel loop, but a small Gaussian costs a few pixels instead of the whole tile. A row segment is
-// blended with selects instead of branches, so the compiler vectorises it.
+// tile the loop runs Gaussian by Gaussian over only the rows of its alpha >= alpha_min ellipse (see Footprint);
+// in a full-width tile each such row is blended whole, 16 lanes with selects instead of branches, so the compiler
+// vectorises it (blend_tile_row); in a narrower edge tile only the chord of the ellipse in each row is visited.
+// Pixels outside the ellipse would be rejected by the alpha test anyway, so the result is that of gsplat's
+// per-pixel loop, but a small Gaussian costs a few rows instead of the whole tile.
 //
 // Backward is the standard reverse pass: T is recovered by dividing out each alpha, and the colour "behind"
 // each Gaussian is accumulated as a scalar dot product with the pixel's output gradient. Each (tile, Gaussian)
@@ -150,6 +151,7 @@ __attribute__((always_inline)) inline float exp_nonpositive(float x) {
 inline double exp_nonpositive(double x) { return std::exp(x); }
 
 constexpr int kPlanes = 4;  // per-pixel feature planes in the row loops (features padded with zeros to 4)
+constexpr int kRowWidth = 16;  // the tile width the fixed-width row loop is compiled for (base.TILE_SIZE)
 
 // The blending rules for one row segment of one Gaussian: pixels j = 0..n-1 at x = x_lo + j, whose state arrays
 // (T, acc planes, stop, done) start at the segment's first pixel. Written as selects, not branches, so that the
@@ -168,6 +170,46 @@ inline int blend_row(const scalar_t* mean, const scalar_t* conic, scalar_t opaci
   for (int j = 0; j < n; ++j) {
     const scalar_t dx = mx - ((x_first + scalar_t(j)) + scalar_t(0.5));
     const scalar_t sigma = scalar_t(0.5) * (a * dx * dx + c * dy * dy) + b * dx * dy;
+    scalar_t alpha = opacity * exp_nonpositive(-sigma);
+    alpha = alpha > alpha_max ? alpha_max : alpha;
+    const scalar_t t = T[j];
+    const scalar_t next_t = t * (1 - alpha);
+    const bool use = (done[j] == 0) & (sigma >= 0) & (sigma <= sigma_cut) & (alpha >= alpha_min);
+    const bool halt = use & (next_t < t_min);
+    const bool add = use & !halt;
+    const scalar_t w = add ? alpha * t : scalar_t(0);
+    acc[j] += w * f0;
+    acc[kMaxPixels + j] += w * f1;
+    acc[2 * kMaxPixels + j] += w * f2;
+    acc[3 * kMaxPixels + j] += w * f3;
+    T[j] = add ? next_t : t;
+    stop[j] = add ? position + 1 : stop[j];
+    done[j] |= static_cast<int32_t>(halt);
+    halted += static_cast<int>(halt);
+  }
+  return halted;
+}
+
+// blend_row over a whole tile row of compile-time width W (x = x0 + j, j < W) instead of the row's chord. A chord
+// is a few pixels wide: too short for blend_row's vector loop (it runs in the scalar remainder), and finding it
+// costs a square root per row. A fixed W runs as W / lanes full vector iterations, and its result is the
+// per-pixel loop's: a pixel outside the chord has sigma > sigma_max + kChordMargin > sigma_cut, so the lane's own
+// test rejects it. Same images, faster forward (results/mapping/rasterizer_rows.json).
+template <typename scalar_t, int W>
+inline int blend_tile_row(const scalar_t* mean, const scalar_t* conic, scalar_t opacity, const scalar_t* feature4,
+                          scalar_t dy, int64_t x0, scalar_t sigma_cut, const Params& p,
+                          int32_t position, scalar_t* __restrict T, scalar_t* __restrict acc,
+                          int32_t* __restrict stop, int32_t* __restrict done) {
+  const scalar_t a = conic[0], b = conic[1], c = conic[2], mx = mean[0];
+  const scalar_t alpha_max = p.alpha_max, alpha_min = p.alpha_min, t_min = p.t_min;
+  const scalar_t f0 = feature4[0], f1 = feature4[1], f2 = feature4[2], f3 = feature4[3];
+  const scalar_t x_first = static_cast<scalar_t>(x0);
+  const scalar_t cdy = c * dy * dy;
+  int halted = 0;
+#pragma omp simd reduction(+ : halted)
+  for (int j = 0; j < W; ++j) {
+    const scalar_t dx = mx - ((x_first + scalar_t(j)) + scalar_t(0.5));
+    const scalar_t sigma = scalar_t(0.5) * (a * dx * dx + cdy) + b * dx * dy;
     scalar_t alpha = opacity * exp_nonpositive(-sigma);
     alpha = alpha > alpha_max ? alpha_max : alpha;
     const scalar_t t = T[j];
@@ -223,10 +265,16 @@ void forward_kernel(const scalar_t* means2d, const scalar_t* conics, const scala
       scalar_t feature4[kPlanes] = {0, 0, 0, 0};
       for (int f = 0; f < F; ++f) feature4[f] = features[F * g + f];
       for (int64_t y = fp.y_lo; y < fp.y_hi; ++y) {
+        const scalar_t dy = mean[1] - (scalar_t(y) + scalar_t(0.5));
+        if (tw == kRowWidth) {  // the common case: a full tile row, no chord needed (see blend_tile_row)
+          const int64_t r = (y - y0) * tw;
+          remaining -= blend_tile_row<scalar_t, kRowWidth>(
+              mean, conic, opacity, feature4, dy, x0, sigma_cut, p, static_cast<int32_t>(k - begin), T + r, acc + r, stop + r, done + r);
+          continue;
+        }
         int64_t x_lo, x_hi;
         fp.row(y, &x_lo, &x_hi);
         if (x_lo >= x_hi) continue;
-        const scalar_t dy = mean[1] - (scalar_t(y) + scalar_t(0.5));
         const int64_t i = (y - y0) * tw + (x_lo - x0);
         remaining -= blend_row(mean, conic, opacity, feature4, dy, x_lo, static_cast<int>(x_hi - x_lo), sigma_cut,
                                p, static_cast<int32_t>(k - begin), T + i, acc + i, stop + i, done + i);
