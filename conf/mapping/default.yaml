@@ -33,6 +33,8 @@ prune_scale_ratio: 0.3        # prune Gaussians larger than this times the media
 prune_dynamic_ratio: 0.6      # prune Gaussians seen on dynamic pixels (or floating in front of the static surface)
                               # in at least this share of the keyframes that saw them ...
 prune_min_dynamic_hits: 2     # ... and at least this many times
+prune_min_contribution_px: 0.0  # prune hidden Gaussians: total blending weight (pixels) below this ...
+prune_hidden_streak: 2        # ... in each of the latest this many keyframe renders that had them in view
 occlusion_tolerance: 0.1      # a Gaussian farther than the keyframe depth by this (relative) is occluded there
 nan_lr_factor: 0.5            # learning rates are multiplied by this after each non-finite recovery
 fill_holes_at_finish: true    # at finish(), seed every keyframe's still-unexplained static pixels (holes left where

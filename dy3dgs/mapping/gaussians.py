@@ -19,7 +19,8 @@ import torch
 
 # Tensors that are optimised, and the per-Gaussian book-keeping that travels with them.
 PARAM_NAMES = ("means", "log_scales", "quats", "opacity_logits", "color_logits")
-BOOK_NAMES = ("anchor", "born_dynamic", "seen_static", "seen_dynamic", "seen_in_front", "grad_accum", "grad_count")
+BOOK_NAMES = ("anchor", "born_dynamic", "seen_static", "seen_dynamic", "seen_in_front", "grad_accum", "grad_count",
+              "hidden_streak")
 
 
 def logit(p: np.ndarray | torch.Tensor, eps: float = 1e-4):
@@ -86,7 +87,9 @@ class GaussianMap:
     seen_static / seen_dynamic (N,) int32 counts of keyframes that saw the centre on a static / dynamic pixel;
     seen_in_front (N,) int32 of those where it floated clearly in front of the observed static surface;
     grad_accum (N,) float32 / grad_count (N,) int32 for
-    densification statistics.
+    densification statistics; hidden_streak (N,) int32, how many of the latest keyframe renders that had the
+    Gaussian in view, in a row, blended it with a total weight (sum over pixels of alpha_i T_i) below the
+    contribution floor: a Gaussian hidden behind others in every recent view only costs rendering time.
     """
 
     def __init__(self, lrs: dict[str, float], init_opacity: float = 0.5) -> None:
@@ -104,6 +107,7 @@ class GaussianMap:
         self.seen_in_front = torch.zeros((0,), dtype=torch.int32)
         self.grad_accum = torch.zeros((0,), dtype=torch.float32)
         self.grad_count = torch.zeros((0,), dtype=torch.int32)
+        self.hidden_streak = torch.zeros((0,), dtype=torch.int32)
         self.optimizer = self._new_optimizer()
 
     # --- views ---------------------------------------------------------------------------------------------
@@ -217,7 +221,7 @@ class GaussianMap:
             "anchor": torch.zeros(n, dtype=torch.int64), "born_dynamic": torch.zeros(n, dtype=torch.bool),
             "seen_static": torch.zeros(n, dtype=torch.int32), "seen_dynamic": torch.zeros(n, dtype=torch.int32),
             "seen_in_front": torch.zeros(n, dtype=torch.int32), "grad_accum": torch.zeros(n),
-            "grad_count": torch.zeros(n, dtype=torch.int32),
+            "grad_count": torch.zeros(n, dtype=torch.int32), "hidden_streak": torch.zeros(n, dtype=torch.int32),
         }
         for name in BOOK_NAMES:
             setattr(self, name, torch.cat([getattr(self, name), book.get(name, defaults[name])], dim=0))
@@ -315,23 +319,37 @@ class GaussianMap:
         self.seen_static += torch.from_numpy((ok & ~on_dynamic).astype(np.int32))
         return int(ok.sum())
 
+    def record_contribution(self, weights: torch.Tensor, in_view: torch.Tensor, min_weight: float) -> None:
+        """Book one keyframe render: weights (N,) each Gaussian's total blending weight there (pixels), in_view (N,)
+        bool whether it projected into the view at all. A Gaussian in view blended below `min_weight` extends its
+        hidden streak; one blended at least that much resets it; one out of view keeps it."""
+        with torch.no_grad():
+            below = weights.detach() < min_weight
+            self.hidden_streak = torch.where(
+                in_view, torch.where(below, self.hidden_streak + 1, torch.zeros_like(self.hidden_streak)),
+                self.hidden_streak)
+
     def prune(self, min_opacity: float, max_scale_m: float, dynamic_ratio: float,
-              min_dynamic_hits: int) -> dict[str, int]:
+              min_dynamic_hits: int, hidden_streak: int = 0) -> dict[str, int]:
         """Remove Gaussians that are nearly transparent (opacity < `min_opacity`), huge (largest axis >
         `max_scale_m`), born on a dynamic pixel, or seen on dynamic pixels consistently (at least
         `min_dynamic_hits` times and in at least `dynamic_ratio` of the keyframes that saw them), or floating in
-        front of the observed static surface as consistently (free-space violations: ghosts).
+        front of the observed static surface as consistently (free-space violations: ghosts), or hidden: below the
+        contribution floor in the latest `hidden_streak` keyframe renders that had it in view (0 = never pruned
+        for that; see `record_contribution`).
         Returns the count removed per reason (a Gaussian is counted under the first reason that applies)."""
         if len(self) == 0:
-            return {"transparent": 0, "huge": 0, "born_dynamic": 0, "seen_dynamic": 0, "floater": 0}
+            return {"transparent": 0, "huge": 0, "born_dynamic": 0, "seen_dynamic": 0, "floater": 0, "hidden": 0}
         with torch.no_grad():
             transparent = torch.sigmoid(self.opacity_logits) < min_opacity
             huge = torch.exp(self.log_scales).max(dim=-1).values > max_scale_m
             seen = (self.seen_static + self.seen_dynamic).clamp_min(1).float()
             dynamic_seen = (self.seen_dynamic >= min_dynamic_hits) & (self.seen_dynamic / seen >= dynamic_ratio)
             floater = (self.seen_in_front >= min_dynamic_hits) & (self.seen_in_front / seen >= dynamic_ratio)
+            hidden = (self.hidden_streak >= hidden_streak) if hidden_streak > 0 else \
+                torch.zeros(len(self), dtype=torch.bool)
             reasons = {"transparent": transparent, "huge": huge, "born_dynamic": self.born_dynamic.clone(),
-                       "seen_dynamic": dynamic_seen, "floater": floater}
+                       "seen_dynamic": dynamic_seen, "floater": floater, "hidden": hidden}
         counts, removed = {}, torch.zeros(len(self), dtype=torch.bool)
         for name, hit in reasons.items():
             counts[name] = int((hit & ~removed).sum())

@@ -110,6 +110,8 @@ class MappingSettings:
     prune_scale_ratio: float = 0.3  # prune Gaussians larger than this times the median scene depth
     prune_dynamic_ratio: float = 0.6  # prune when seen on dynamic pixels / floating in this share of views ...
     prune_min_dynamic_hits: int = 2  # ... and at least this many times
+    prune_min_contribution_px: float = 0.0  # prune hidden Gaussians: total blending weight below this (pixels) ...
+    prune_hidden_streak: int = 2  # ... in each of the latest this many keyframe renders that had them in view
     occlusion_tolerance: float = 0.1  # relative depth margin for occluded / floating
     nan_lr_factor: float = 0.5  # learning rates times this after each non-finite recovery
     final_iterations: int = 0  # extra steps over all keyframes at finish()
@@ -315,7 +317,7 @@ class Mapper:
             self._view_loss.append(max(self._view_loss, default=1.0))
             self._add_exposure()
             if optimise or not len(self.gaussians):
-                self._seed(view)
+                self._seed(view, measure_contribution=optimise and self.cfg.prune_min_contribution_px > 0)
             if optimise:
                 newest = len(self._views) - 1
                 window = list(range(max(0, newest - self.cfg.window + 1), newest + 1))
@@ -350,18 +352,23 @@ class Mapper:
             K=_renderer_K(self.map_intrinsics), T_wc=T_wc,
             rgb_u8=rgb, depth_np=depth, dynamic_np=mask)
 
-    def _seed(self, view: _MappingView, include_dynamic: bool | None = None) -> None:
+    def _seed(self, view: _MappingView, include_dynamic: bool | None = None,
+              measure_contribution: bool = False) -> None:
         """Add Gaussians where the map does not explain the keyframe yet: low rendered alpha, or a keyframe
         surface clearly in front of the rendered one (something new appeared). include_dynamic: seed (and flag)
-        dynamic pixels too; None = `seed_dynamic`."""
+        dynamic pixels too; None = `seed_dynamic`. measure_contribution: the render that decides this also books
+        each Gaussian's blending weight in the view (`GaussianMap.record_contribution`), for pruning hidden ones."""
         depth = view.depth_np
+        rendered = None
+        if len(self.gaussians):
+            rendered = self._render_contribution(view) if measure_contribution else self._render_live(view)
         if (depth > 0).mean() < 0.01:
             # no depth at all (a monocular start): use the map's own depth, else a fronto-parallel guess
-            map_depth = self._render_live(view)[1] if len(self.gaussians) else np.zeros_like(depth)
+            map_depth = rendered[1] if rendered is not None else np.zeros_like(depth)
             depth = np.where(map_depth > 0, map_depth, self.cfg.fallback_depth_m).astype(np.float32)
         where = None
-        if len(self.gaussians):
-            _, rendered_depth, alpha = self._render_live(view)
+        if rendered is not None:
+            _, rendered_depth, alpha = rendered
             margin = self.cfg.seed_depth_margin * depth
             in_front = (depth > 0) & (rendered_depth > 0) & (rendered_depth - depth > margin)
             where = (alpha < self.cfg.seed_alpha_threshold) | in_front
@@ -511,7 +518,8 @@ class Mapper:
             self.gaussians.observe(self.map_intrinsics.K, view.T_wc, view.dynamic_np, view.depth_np,
                                    self.cfg.occlusion_tolerance)
         counts = self.gaussians.prune(self.cfg.prune_min_opacity, self.cfg.prune_scale_ratio * scene_depth,
-                                      self.cfg.prune_dynamic_ratio, self.cfg.prune_min_dynamic_hits)
+                                      self.cfg.prune_dynamic_ratio, self.cfg.prune_min_dynamic_hits,
+                                      self.cfg.prune_hidden_streak if self.cfg.prune_min_contribution_px > 0 else 0)
         for reason, count in counts.items():
             self.prune_counts[reason] = self.prune_counts.get(reason, 0) + count
 
@@ -544,6 +552,26 @@ class Mapper:
         with torch.no_grad():
             snapshot = {k: v.detach() for k, v in self.gaussians.activated().items()}
         return self._render_snapshot(snapshot, view.T_wc, self.map_intrinsics)
+
+    def _render_contribution(self, view: _MappingView) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`_render_live` that also books each Gaussian's total blending weight in this view. The weight of
+        Gaussian i summed over pixels is the gradient of the summed alpha image with respect to a per-Gaussian
+        colour of 1 (the alpha image is sum_i w_i(p) * 1), so one backward pass of the blending yields it.
+        -> (rgb of ones (unused), expected depth HxW, alpha HxW), as `_render_snapshot`."""
+        g = {k: v.detach() for k, v in self.gaussians.activated().items()}
+        ones = torch.ones_like(g["colors"], requires_grad=True)
+        viewmat = torch.from_numpy(np.linalg.inv(view.T_wc).astype(np.float32))[None]
+        K = _renderer_K(self.map_intrinsics)[None]
+        colors, alphas, meta = self.renderer.rasterize(
+            g["means"], g["quats"], g["scales"], g["opacities"], ones, viewmat, K,
+            self.map_intrinsics.width, self.map_intrinsics.height, render_mode="RGB+D")
+        colors[0, ..., 0].sum().backward()
+        self.gaussians.record_contribution(ones.grad[:, 0], meta["radii"][0].reshape(-1) > 0,
+                                           self.cfg.prune_min_contribution_px)
+        alpha = alphas[0, ..., 0].detach().numpy().astype(np.float32)
+        acc_depth = colors[0, ..., 3].detach().numpy()
+        depth = np.where(alpha >= 0.5, acc_depth / np.maximum(alpha, 1e-6), 0.0).astype(np.float32)
+        return colors[0, ..., :3].detach().numpy(), depth, alpha
 
     def _render_snapshot(self, g: dict[str, torch.Tensor], T_wc: np.ndarray,
                          intrinsics: Intrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

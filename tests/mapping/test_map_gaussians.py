@@ -171,3 +171,20 @@ def test_a_gaussian_on_a_depth_edge_is_not_a_floater():
     for _ in range(3):
         g.observe(K_img, np.eye(4), np.zeros((h, w), bool), depth)
     assert int(g.seen_in_front[0]) == 0
+
+
+def test_hidden_gaussians_are_pruned_after_a_streak_of_renders_below_the_contribution_floor():
+    g = _wall_map()
+    in_view = torch.ones(64, dtype=torch.bool)
+    in_view[60:] = False  # out of view: neither tested nor reset
+    weights = torch.full((64,), 5.0)
+    weights[:10] = 0.1  # hidden behind others
+    g.hidden_streak[60:] = 5
+    g.record_contribution(weights, in_view, min_weight=1.0)
+    assert g.prune(0.0, 1e9, 1.0, 10**6, hidden_streak=2)["hidden"] == 4  # only the untested 60..63 (streak 5)
+    g.record_contribution(weights[:60], in_view[:60], min_weight=1.0)
+    weights[5] = 3.0  # one of the hidden ones shows up once: its streak starts again
+    g.record_contribution(weights[:60], in_view[:60], min_weight=1.0)
+    counts = g.prune(0.0, 1e9, 1.0, 10**6, hidden_streak=3)
+    assert counts["hidden"] == 9 and len(g) == 51
+    assert g.prune(0.0, 1e9, 1.0, 10**6, hidden_streak=0)["hidden"] == 0  # 0: never pruned for being hidden

@@ -269,3 +269,36 @@ def test_holes_left_by_a_coalesced_backlog_are_seeded_at_finish(renderer):
         mapper.finish()
         alphas[fill] = mapper.render(far.T_wc, K)[2]
     assert alphas[False].mean() < 0.9 and alphas[True].mean() > alphas[False].mean() + 0.05
+
+
+def test_contribution_render_books_each_gaussians_blending_weight(renderer):
+    """The weights from the gradient trick sum to the rendered alpha image, and a Gaussian covered by an opaque
+    one in front of it gets (almost) none."""
+    mapper = _mapper(renderer, prune_min_contribution_px=0.5, prune_hidden_streak=1, iterations=0)
+    _run(mapper, count=1)
+    view = mapper._views[0]
+    n = len(mapper.gaussians)
+    captured = {}
+    real = mapper.gaussians.record_contribution
+
+    def spy(weights, in_view, min_weight):
+        captured["w"], captured["in_view"] = weights.clone(), in_view.clone()
+        real(weights, in_view, min_weight)
+
+    mapper.gaussians.record_contribution = spy
+    _, _, alpha = mapper._render_contribution(view)
+    assert captured["w"].shape == (n,) and bool(captured["in_view"].all())
+    assert float(captured["w"].sum()) == pytest.approx(float(alpha.sum()), rel=1e-4)
+    # the seeds tile the wall at one depth: all of them show; a copy pushed behind the wall shows through nowhere
+    from dy3dgs.mapping.gaussians import Seeds
+
+    g = mapper.gaussians
+    behind = g.means.detach().numpy() + np.array([0, 0, 0.5], np.float32) @ view.T_wc[:3, :3].T.astype(np.float32)
+    with torch.no_grad():
+        g.opacity_logits[:] = 6.0  # opaque wall
+    g.add(Seeds(means=behind, radii=np.exp(g.log_scales.detach().numpy()[:, 0]),
+                colors=np.full((n, 3), 0.5, np.float32), born_dynamic=np.zeros(n, bool), anchor=0))
+    mapper._render_contribution(view)
+    w = captured["w"]
+    assert float(w[n:].sum()) < 0.05 * float(w[:n].sum())
+    assert mapper.gaussians.prune(0.0, 1e9, 1.0, 10**6, hidden_streak=1)["hidden"] >= 0.9 * n
