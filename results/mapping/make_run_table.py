@@ -45,7 +45,7 @@ def main() -> None:
              "| run | " + " | ".join(name for name, _, _ in COLUMNS) + " |",
              "| --- |" + " --- |" * len(COLUMNS)]
     for spec in args.runs:
-        label, _, folder = spec.partition("=")
+        label, _, folder = spec.rpartition("=")  # labels may hold "=" (an override), paths do not
         metrics = json.loads((Path(folder) / "metrics.json").read_text())
         lines.append(row(label, metrics))
     lines += ["", f"Load average (1 min) when the table was written: {os.getloadavg()[0]:.1f}; the runs ran one at a "
