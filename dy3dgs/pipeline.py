@@ -283,7 +283,8 @@ def _track_sequence(cfg, sequence, tracker, mapper, state: RunState, mask_scores
             if mapper is not None:
                 depth = result.depth if result.depth is not None else np.zeros(frame.shape, np.float32)
                 mapper.add_keyframe(Keyframe(index=index, timestamp=frame.timestamp, rgb=frame.rgb,
-                                             depth=depth, dynamic_mask=result.unsafe, T_wc=result.T_wc))
+                                             depth=depth, dynamic_mask=result.unsafe, T_wc=result.T_wc,
+                                             depth_measured=result.depth_measured))
     if mapper is not None:
         mapper.update_poses(tracker.keyframe_poses())
 

@@ -37,7 +37,8 @@ log = logging.getLogger(__name__)
 @dataclass
 class Keyframe:
     """A keyframe as the tracker hands it over: rgb HxWx3 uint8, depth HxW float32 metres (its estimate,
-    0 = unknown; None when it has none), dynamic_mask HxW bool (True = dynamic), T_wc 4x4 camera-to-world."""
+    0 = unknown; None when it has none), dynamic_mask HxW bool (True = dynamic), T_wc 4x4 camera-to-world;
+    depth_measured False when the depth is the tracker's own map read back (`depth=map`), not an observation."""
 
     index: int
     timestamp: float
@@ -45,6 +46,7 @@ class Keyframe:
     depth: np.ndarray | None
     dynamic_mask: np.ndarray
     T_wc: np.ndarray
+    depth_measured: bool = True
 
 
 @dataclass
@@ -63,8 +65,9 @@ class MappingSummary:
 
 @dataclass
 class _MappingView:
-    """A keyframe at mapping resolution, as torch tensors: rgb (H,W,3) [0,1], depth (H,W), dynamic (H,W) bool,
-    viewmat (4,4) world-to-camera, K (3,3); plus the numpy originals needed for seeding and observation."""
+    """A keyframe at mapping resolution, as torch tensors: rgb (H,W,3) [0,1], depth (H,W) the depth loss's target
+    (0 = none), dynamic (H,W) bool, viewmat (4,4) world-to-camera, K (3,3); plus the numpy originals needed for
+    seeding and observation (depth_np: the keyframe's depth, also where it is no loss target)."""
 
     index: int
     rgb: torch.Tensor
@@ -120,6 +123,7 @@ class MappingSettings:
     train_crop: tuple | list | None = None  # [width, height] random crop rendered per step (None: whole view)
     error_weighted_views: bool = True  # pick window / past views with probability ~ their last loss
     exposure_compensation: bool = False  # per-keyframe affine colour (gain, bias per channel) in the loss
+    depth_loss_on_map_depth: bool = False  # the depth term L_d also where a keyframe's depth is the tracker's map
     lr_exposure: float = 0.01  # Adam learning rate of the per-keyframe gains (log) and biases
     torch_threads: int | None = 1  # torch.set_num_threads for the process (None: leave it)
     seed: int = 0  # random view picks and splits
@@ -345,9 +349,15 @@ class Mapper:
             size = 2 * self.cfg.mask_dilate_px + 1
             mask = cv2.dilate(mask.astype(np.uint8), np.ones((size, size), np.uint8)).astype(bool)
         T_wc = np.array(kf.T_wc, dtype=np.float64)
+        # The tracker's map depth (monocular `depth=map`) is its triangulated points splatted and interpolated over
+        # up to ~16 px: seeds may start on it, but as L_d's target it pulls every Gaussian onto the interpolation
+        # (held-out PSNR -0.9 to -1.3 dB on the tuning seeds, results/mapping/depth_loss.md). L_d needs a measured
+        # depth: a sensor's, or a depth network's (the paper's monocular choice, `depth=learned`).
+        supervise_depth = kf.depth_measured or self.cfg.depth_loss_on_map_depth
+        target = depth if supervise_depth else np.zeros_like(depth)
         return _MappingView(
             index=kf.index, rgb=torch.from_numpy(rgb.astype(np.float32) / 255.0),
-            depth=torch.from_numpy(depth), dynamic=torch.from_numpy(mask),
+            depth=torch.from_numpy(target), dynamic=torch.from_numpy(mask),
             viewmat=torch.from_numpy(np.linalg.inv(T_wc).astype(np.float32)),
             K=_renderer_K(self.map_intrinsics), T_wc=T_wc,
             rgb_u8=rgb, depth_np=depth, dynamic_np=mask)

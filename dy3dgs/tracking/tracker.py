@@ -55,7 +55,9 @@ class TrackResult:
     `Tracker.trajectory`); mask: HxW bool dynamic mask at the frame's resolution; depth: HxW float32 metres used
     for the frame at the frame's resolution, or None; timings_ms: flow, mask, pose, network_update, ba, total;
     unsafe: HxW bool pixels not safely static (the mask strategy's `pose_exclude`, a superset of `mask`; the mask
-    itself when the strategy gives none), always set by the tracker - what the map must not be built from either."""
+    itself when the strategy gives none), always set by the tracker - what the map must not be built from either.
+    depth_measured: whether `depth` observes the frame (a sensor, a depth network) rather than being read back
+    from the tracker's own map of triangulated points (`depth=map`)."""
 
     index: int
     timestamp: float
@@ -66,6 +68,7 @@ class TrackResult:
     lost: bool
     timings_ms: dict[str, float] = field(default_factory=dict)
     unsafe: np.ndarray | None = None
+    depth_measured: bool = True
 
 
 @dataclass
@@ -517,4 +520,4 @@ class Tracker:
         timings["total"] = (time.perf_counter() - t_start) * 1e3
         unsafe_full = mask if unsafe is None else self._upsample_mask(unsafe, frame)
         return TrackResult(frame.index, frame.timestamp, T_wc.copy(), mask, full_depth, is_kf, lost, timings,
-                           unsafe_full)
+                           unsafe_full, depth_measured=not self._map_only)

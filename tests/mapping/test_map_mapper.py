@@ -302,3 +302,18 @@ def test_contribution_render_books_each_gaussians_blending_weight(renderer):
     w = captured["w"]
     assert float(w[n:].sum()) < 0.05 * float(w[:n].sum())
     assert mapper.gaussians.prune(0.0, 1e9, 1.0, 10**6, hidden_streak=1)["hidden"] >= 0.9 * n
+
+
+def test_the_trackers_own_map_depth_seeds_the_map_but_is_no_depth_loss_target(renderer):
+    """depth=map keyframes (depth_measured=False): seeds start on the depth, the depth term has no target, unless
+    mapping.depth_loss_on_map_depth; a measured depth is a target as before."""
+    import dataclasses
+
+    for measured, flag, supervised in ((False, False, False), (False, True, True), (True, False, True)):
+        mapper = _mapper(renderer, depth_loss_on_map_depth=flag, iterations=2)
+        for kf in scene.keyframes(2):
+            mapper.add_keyframe(dataclasses.replace(kf, depth_measured=measured))
+        mapper.finish()
+        view = mapper._views[-1]
+        assert len(mapper.gaussians) > 100 and view.depth_np.max() > 0
+        assert bool((view.depth > 0).any()) == supervised

@@ -31,7 +31,7 @@ def test_track_results_follow_the_contract(box_room, room_frames):
     for r, (frame, _, _) in zip(results, room_frames):
         assert r.index == frame.index and r.timestamp == frame.timestamp
         assert r.T_wc.shape == (4, 4) and r.mask.shape == (h, w) and r.mask.dtype == bool
-        assert r.depth is not None and r.depth.shape == (h, w)
+        assert r.depth is not None and r.depth.shape == (h, w) and r.depth_measured  # a sensor's depth
         assert set(r.timings_ms) >= {"flow", "mask", "pose", "network_update", "ba", "total"}
     assert tracker.keyframe_indices[:4] == [0, 10, 20, 30]
     assert len(tracker.trajectory()) == len(room_frames)

@@ -35,7 +35,8 @@ def test_by_default_monocular_bundle_adjustment_holds_the_two_oldest_keyframes(b
     """One fixed keyframe leaves a monocular window's scale free; two fix it (window of 3 or more)."""
     tracker = make_monocular(box_room, keyframe_every=5, ba_birth_anchors=False)
     for frame, _, _ in box_room.frames(40):
-        tracker.track(Frame(frame.index, frame.timestamp, frame.rgb, None))
+        result = tracker.track(Frame(frame.index, frame.timestamp, frame.rgb, None))
+        assert not result.depth_measured  # depth=map: the map must not take it for a measurement (L_d)
     windows = [(w, f) for w, f in ba_calls if len(w) >= 3]
     assert windows, "no bundle adjustment over three or more keyframes ran"
     for window, fixed in windows:
