@@ -46,7 +46,7 @@ train_crop: null              # [width, height] random crop of a view rendered p
 error_weighted_views: true    # pick window / past views with probability ~ their last loss (steps go where the error is)
 exposure_compensation: false  # per-keyframe affine colour (gain, bias per channel) applied to the render in the loss
 depth_loss_on_map_depth: false  # the depth term L_d also on keyframes whose depth is the tracker's own map (depth=map:
-                              # interpolated points, no measurement; true costs 0.9-1.3 dB held-out, depth_loss.md)
+                              # interpolated points, no measurement; true costs 1.1-2.0 dB held-out, depth_loss.md)
 lr_exposure: 0.01             # Adam learning rate of those gains (log) and biases
 torch_threads: 1              # torch.set_num_threads for the process (null: leave it); 1 leaves a core to tracking
 seed: 0                       # random view picks and splits, added to the run's seed (seed + repeat)

@@ -351,7 +351,7 @@ class Mapper:
         T_wc = np.array(kf.T_wc, dtype=np.float64)
         # The tracker's map depth (monocular `depth=map`) is its triangulated points splatted and interpolated over
         # up to ~16 px: seeds may start on it, but as L_d's target it pulls every Gaussian onto the interpolation
-        # (held-out PSNR -0.9 to -1.3 dB on the tuning seeds, results/mapping/depth_loss.md). L_d needs a measured
+        # (held-out PSNR 1.1-2.0 dB lower on six tuning runs, results/mapping/depth_loss.md). L_d needs a measured
         # depth: a sensor's, or a depth network's (the paper's monocular choice, `depth=learned`).
         supervise_depth = kf.depth_measured or self.cfg.depth_loss_on_map_depth
         target = depth if supervise_depth else np.zeros_like(depth)
