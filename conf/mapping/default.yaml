@@ -16,6 +16,9 @@ seed_depth_margin: 0.3        # ... or where the keyframe surface is this much (
 dynamic_aware: null           # seed static pixels only and prune Gaussians on moving objects (null: as the loss
                               # says; loss=uniform is mask-blind, so it maps moving objects too: the no-mask ablation)
 mask_dilate_px: 1             # grow the keyframe's dynamic mask by this many mapping pixels (estimated masks miss rims)
+mask_dilate_px_measured_depth: 6  # ... or this many where the keyframe depth is measured (sensor, network): a missed
+                              # person pixel then keeps its depth and floats as a ghost (null: as above; 6: +0.3 to
+                              # +1.4 dB held-out on six RGB-D tuning runs, results/mapping/rgbd_mask_dilation_seeds.md)
 seed_dynamic: false           # also seed dynamic pixels (flagged born_dynamic, then pruned: the paper's depth = inf)
 fallback_depth_m: 2.0         # seed depth when a keyframe has no depth at all and the map renders none
 init_opacity: 0.8             # opacity of new Gaussians

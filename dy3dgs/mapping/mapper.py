@@ -96,7 +96,8 @@ class MappingSettings:
     seed_alpha_threshold: float = 0.5  # unexplained: rendered alpha below this ...
     seed_depth_margin: float = 0.3  # ... or the keyframe surface this much (relative) in front of the map's
     dynamic_aware: bool | None = None  # seed static pixels only, prune on moving objects (None: as the loss says)
-    mask_dilate_px: int = 1  # grow keyframe dynamic masks by this many mapping pixels
+    mask_dilate_px: int = 1  # grow keyframe dynamic masks by this many mapping pixels ...
+    mask_dilate_px_measured_depth: int | None = 6  # ... or this many where the keyframe's depth is measured
     seed_dynamic: bool = False  # also seed dynamic pixels, flagged born_dynamic and pruned (depth = infinity)
     fallback_depth_m: float = 2.0  # seed depth when a keyframe has no depth at all and the map renders none
     init_opacity: float = 0.8  # opacity of new Gaussians
@@ -344,9 +345,15 @@ class Mapper:
             # INTER_AREA then > 0: a mapping pixel is dynamic if any frame pixel under it is
             mask = cv2.resize(mask * 255, (w, h), interpolation=cv2.INTER_AREA) > 0
         mask = mask.astype(bool)
-        if self.cfg.mask_dilate_px > 0:
+        grow = self.cfg.mask_dilate_px
+        if kf.depth_measured and self.cfg.mask_dilate_px_measured_depth is not None:
+            # with a measured depth a missed pixel of a person is seeded at the person's depth and floats in front
+            # of the static scene in every later view; with the tracker's map depth it lands on the background
+            # (results/mapping/diagnosis.md, rgbd_mask_dilation.md)
+            grow = self.cfg.mask_dilate_px_measured_depth
+        if grow > 0:
             # estimated masks miss object rims; a rim mapped as static is a ghost outline in every later view
-            size = 2 * self.cfg.mask_dilate_px + 1
+            size = 2 * grow + 1
             mask = cv2.dilate(mask.astype(np.uint8), np.ones((size, size), np.uint8)).astype(bool)
         T_wc = np.array(kf.T_wc, dtype=np.float64)
         # The tracker's map depth (monocular `depth=map`) is its triangulated points splatted and interpolated over

@@ -11,9 +11,10 @@ import map_scene_helpers as scene
 from dy3dgs import registry
 from dy3dgs.mapping.mapper import Mapper
 
-# torch_threads=None: tests must not change the process-wide thread count under other tests
+# torch_threads=None: tests must not change the process-wide thread count under other tests; the 6 px default
+# growth of masks over measured depth would cover most of a 32x24 view, so these maps grow every mask by 1 px
 SMALL = dict(resolution=[32, 24], iterations=8, window=4, views_per_iteration=2, past_views=1, seed=0,
-             torch_threads=None)
+             torch_threads=None, mask_dilate_px_measured_depth=None)
 
 
 @pytest.fixture(scope="module")
@@ -179,6 +180,16 @@ def test_the_dynamic_mask_is_grown_by_the_dilation_at_mapping_resolution(rendere
     assert np.array_equal(exact, kf.dynamic_mask)
     assert dilated[exact].all() and dilated.sum() > exact.sum()
     assert len(grown.gaussians) < len(plain.gaussians)  # the rim is not seeded
+    # a measured depth grows it by mask_dilate_px_measured_depth instead; the tracker's map depth does not
+    import dataclasses
+
+    wider = {}
+    for measured in (True, False):
+        mapper = _mapper(renderer, iterations=0, resolution=None, mask_dilate_px=1, mask_dilate_px_measured_depth=2)
+        mapper.add_keyframe(dataclasses.replace(kf, depth_measured=measured))
+        wider[measured] = mapper._views[0].dynamic_np
+    assert np.array_equal(wider[False], dilated)
+    assert wider[True][dilated].all() and wider[True].sum() > dilated.sum()
 
 
 def test_a_backlog_is_kept_as_views_and_the_newest_keyframe_optimised(renderer):

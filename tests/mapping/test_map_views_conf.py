@@ -46,7 +46,7 @@ def test_loss_yamls_build():
 def test_static_views_are_scored_on_static_pixels_and_saved(tmp_path):
     K = scene.intrinsics()
     mapper = Mapper(K, registry.build("renderer", "cpu"), registry.build("loss", "paper"), concurrent=False,
-                    resolution=[32, 24], iterations=10, torch_threads=None)
+                    resolution=[32, 24], iterations=10, torch_threads=None, mask_dilate_px_measured_depth=None)
     for kf in scene.keyframes(2, K, moving_object=True):
         mapper.add_keyframe(kf)
     mapper.finish()
