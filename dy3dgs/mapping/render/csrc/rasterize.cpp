@@ -8,7 +8,7 @@
 // Work is split by tile (one OpenMP task each, dynamically scheduled because list lengths vary a lot). Inside a
 // tile the loop runs Gaussian by Gaussian over only the rows of its alpha >= alpha_min ellipse (see Footprint);
 // in a full-width tile each such row is blended whole, 16 lanes with selects instead of branches, so the compiler
-// vectorises it (blend_tile_row); in a narrower edge tile only the chord of the ellipse in each row is visited.
+// vectorises it (blend_row with a fixed width); in a narrower edge tile only the chord of the ellipse in each row is visited.
 // Pixels outside the ellipse would be rejected by the alpha test anyway, so the result is that of gsplat's
 // per-pixel loop, but a small Gaussian costs a few rows instead of the whole tile.
 //
@@ -156,60 +156,28 @@ constexpr int kRowWidth = 16;  // the tile width the fixed-width row loop is com
 // The blending rules for one row segment of one Gaussian: pixels j = 0..n-1 at x = x_lo + j, whose state arrays
 // (T, acc planes, stop, done) start at the segment's first pixel. Written as selects, not branches, so that the
 // loop vectorises; it computes what the per-pixel loop of gsplat computes. Returns how many pixels stopped.
-template <typename scalar_t>
+//
+// W > 0 fixes the segment at W pixels at compile time (n is then ignored): the forward pass blends a whole tile
+// row that way instead of the row's chord. A chord is a few pixels wide, too short for the vector loop (it runs in
+// the scalar remainder), and finding it costs a square root per row; a fixed W runs as W / lanes full vector
+// iterations. The result is still the per-pixel loop's: a pixel outside the chord has sigma > sigma_max +
+// kChordMargin > sigma_cut, so its lane's own test rejects it (same images, faster forward:
+// results/mapping/rasterizer_rows.json).
+template <int W = 0, typename scalar_t>
 inline int blend_row(const scalar_t* mean, const scalar_t* conic, scalar_t opacity, const scalar_t* feature4,
                      scalar_t dy, int64_t x_lo, int n, scalar_t sigma_cut, const Params& p, int32_t position,
                      scalar_t* __restrict T, scalar_t* __restrict acc, int32_t* __restrict stop,
                      int32_t* __restrict done) {
+  const int count = W > 0 ? W : n;
   const scalar_t a = conic[0], b = conic[1], c = conic[2], mx = mean[0];
   const scalar_t alpha_max = p.alpha_max, alpha_min = p.alpha_min, t_min = p.t_min;
   const scalar_t f0 = feature4[0], f1 = feature4[1], f2 = feature4[2], f3 = feature4[3];
   const scalar_t x_first = static_cast<scalar_t>(x_lo);  // + j below is exact: pixel indices are small integers
   int halted = 0;
 #pragma omp simd reduction(+ : halted)
-  for (int j = 0; j < n; ++j) {
+  for (int j = 0; j < count; ++j) {
     const scalar_t dx = mx - ((x_first + scalar_t(j)) + scalar_t(0.5));
     const scalar_t sigma = scalar_t(0.5) * (a * dx * dx + c * dy * dy) + b * dx * dy;
-    scalar_t alpha = opacity * exp_nonpositive(-sigma);
-    alpha = alpha > alpha_max ? alpha_max : alpha;
-    const scalar_t t = T[j];
-    const scalar_t next_t = t * (1 - alpha);
-    const bool use = (done[j] == 0) & (sigma >= 0) & (sigma <= sigma_cut) & (alpha >= alpha_min);
-    const bool halt = use & (next_t < t_min);
-    const bool add = use & !halt;
-    const scalar_t w = add ? alpha * t : scalar_t(0);
-    acc[j] += w * f0;
-    acc[kMaxPixels + j] += w * f1;
-    acc[2 * kMaxPixels + j] += w * f2;
-    acc[3 * kMaxPixels + j] += w * f3;
-    T[j] = add ? next_t : t;
-    stop[j] = add ? position + 1 : stop[j];
-    done[j] |= static_cast<int32_t>(halt);
-    halted += static_cast<int>(halt);
-  }
-  return halted;
-}
-
-// blend_row over a whole tile row of compile-time width W (x = x0 + j, j < W) instead of the row's chord. A chord
-// is a few pixels wide: too short for blend_row's vector loop (it runs in the scalar remainder), and finding it
-// costs a square root per row. A fixed W runs as W / lanes full vector iterations, and its result is the
-// per-pixel loop's: a pixel outside the chord has sigma > sigma_max + kChordMargin > sigma_cut, so the lane's own
-// test rejects it. Same images, faster forward (results/mapping/rasterizer_rows.json).
-template <typename scalar_t, int W>
-inline int blend_tile_row(const scalar_t* mean, const scalar_t* conic, scalar_t opacity, const scalar_t* feature4,
-                          scalar_t dy, int64_t x0, scalar_t sigma_cut, const Params& p,
-                          int32_t position, scalar_t* __restrict T, scalar_t* __restrict acc,
-                          int32_t* __restrict stop, int32_t* __restrict done) {
-  const scalar_t a = conic[0], b = conic[1], c = conic[2], mx = mean[0];
-  const scalar_t alpha_max = p.alpha_max, alpha_min = p.alpha_min, t_min = p.t_min;
-  const scalar_t f0 = feature4[0], f1 = feature4[1], f2 = feature4[2], f3 = feature4[3];
-  const scalar_t x_first = static_cast<scalar_t>(x0);
-  const scalar_t cdy = c * dy * dy;
-  int halted = 0;
-#pragma omp simd reduction(+ : halted)
-  for (int j = 0; j < W; ++j) {
-    const scalar_t dx = mx - ((x_first + scalar_t(j)) + scalar_t(0.5));
-    const scalar_t sigma = scalar_t(0.5) * (a * dx * dx + cdy) + b * dx * dy;
     scalar_t alpha = opacity * exp_nonpositive(-sigma);
     alpha = alpha > alpha_max ? alpha_max : alpha;
     const scalar_t t = T[j];
@@ -266,10 +234,10 @@ void forward_kernel(const scalar_t* means2d, const scalar_t* conics, const scala
       for (int f = 0; f < F; ++f) feature4[f] = features[F * g + f];
       for (int64_t y = fp.y_lo; y < fp.y_hi; ++y) {
         const scalar_t dy = mean[1] - (scalar_t(y) + scalar_t(0.5));
-        if (tw == kRowWidth) {  // the common case: a full tile row, no chord needed (see blend_tile_row)
+        if (tw == kRowWidth) {  // the common case: a full tile row, no chord needed (see blend_row's W)
           const int64_t r = (y - y0) * tw;
-          remaining -= blend_tile_row<scalar_t, kRowWidth>(
-              mean, conic, opacity, feature4, dy, x0, sigma_cut, p, static_cast<int32_t>(k - begin), T + r, acc + r, stop + r, done + r);
+          remaining -= blend_row<kRowWidth>(mean, conic, opacity, feature4, dy, x0, kRowWidth, sigma_cut, p,
+                                            static_cast<int32_t>(k - begin), T + r, acc + r, stop + r, done + r);
           continue;
         }
         int64_t x_lo, x_hi;
