@@ -577,33 +577,38 @@ class Mapper:
         -> (rgb of ones (unused), expected depth HxW, alpha HxW), as `_render_snapshot`."""
         g = {k: v.detach() for k, v in self.gaussians.activated().items()}
         ones = torch.ones_like(g["colors"], requires_grad=True)
-        viewmat = torch.from_numpy(np.linalg.inv(view.T_wc).astype(np.float32))[None]
-        K = _renderer_K(self.map_intrinsics)[None]
         colors, alphas, meta = self.renderer.rasterize(
-            g["means"], g["quats"], g["scales"], g["opacities"], ones, viewmat, K,
+            g["means"], g["quats"], g["scales"], g["opacities"], ones, *_camera(view.T_wc, self.map_intrinsics),
             self.map_intrinsics.width, self.map_intrinsics.height, render_mode="RGB+D")
         colors[0, ..., 0].sum().backward()
         self.gaussians.record_contribution(ones.grad[:, 0], meta["radii"][0].reshape(-1) > 0,
                                            self.cfg.prune_min_contribution_px)
-        alpha = alphas[0, ..., 0].detach().numpy().astype(np.float32)
-        acc_depth = colors[0, ..., 3].detach().numpy()
-        depth = np.where(alpha >= 0.5, acc_depth / np.maximum(alpha, 1e-6), 0.0).astype(np.float32)
-        return colors[0, ..., :3].detach().numpy(), depth, alpha
+        return _rgb_depth_alpha(colors.detach(), alphas.detach())
 
     def _render_snapshot(self, g: dict[str, torch.Tensor], T_wc: np.ndarray,
                          intrinsics: Intrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """-> (rgb HxWx3 float32 [0,1], expected depth HxW (0 where alpha < 0.5), alpha HxW)."""
-        viewmat = torch.from_numpy(np.linalg.inv(np.asarray(T_wc, dtype=np.float64)).astype(np.float32))[None]
-        K = _renderer_K(intrinsics)[None]
         with torch.no_grad():
             colors, alphas, _ = self.renderer.rasterize(
-                g["means"], g["quats"], g["scales"], g["opacities"], g["colors"], viewmat, K,
+                g["means"], g["quats"], g["scales"], g["opacities"], g["colors"], *_camera(T_wc, intrinsics),
                 intrinsics.width, intrinsics.height, render_mode="RGB+D")
-        rgb = colors[0, ..., :3].numpy().astype(np.float32)
-        alpha = alphas[0, ..., 0].numpy().astype(np.float32)
-        acc_depth = colors[0, ..., 3].numpy()
-        depth = np.where(alpha >= 0.5, acc_depth / np.maximum(alpha, 1e-6), 0.0).astype(np.float32)
-        return rgb, depth, alpha
+        return _rgb_depth_alpha(colors, alphas)
+
+
+def _camera(T_wc: np.ndarray, intrinsics: Intrinsics) -> tuple[torch.Tensor, torch.Tensor]:
+    """One camera for the renderer: (viewmat (1,4,4) world-to-camera, K (1,3,3)) from T_wc 4x4 camera-to-world."""
+    viewmat = torch.from_numpy(np.linalg.inv(np.asarray(T_wc, dtype=np.float64)).astype(np.float32))[None]
+    return viewmat, _renderer_K(intrinsics)[None]
+
+
+def _rgb_depth_alpha(colors: torch.Tensor, alphas: torch.Tensor) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An RGB+D render of one camera, (1,H,W,4) and (1,H,W,1) without grad -> (rgb HxWx3 float32 [0,1],
+    expected depth D / alpha HxW float32 (0 where alpha < 0.5), alpha HxW float32)."""
+    rgb = colors[0, ..., :3].numpy().astype(np.float32)
+    alpha = alphas[0, ..., 0].numpy().astype(np.float32)
+    acc_depth = colors[0, ..., 3].numpy()
+    depth = np.where(alpha >= 0.5, acc_depth / np.maximum(alpha, 1e-6), 0.0).astype(np.float32)
+    return rgb, depth, alpha
 
 
 def _renderer_K(intrinsics: Intrinsics) -> torch.Tensor:
