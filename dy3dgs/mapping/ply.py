@@ -108,3 +108,15 @@ def read_ply(path) -> dict[str, np.ndarray]:
         "colors": 0.5 + SH_C0 * cols("f_dc_0", "f_dc_1", "f_dc_2"),
         "properties": {name: np.array(data[name]) for name in names},
     }
+
+
+def renderable_from_ply(path) -> dict:
+    """A 3DGS PLY as a renderer's inputs (`Renderer.rasterize`): means (N,3), quats (N,4) wxyz as stored (the
+    renderers normalise them), scales (N,3) metres, opacities (N,), colors (N,3) in [0,1], as torch tensors."""
+    import torch
+
+    ply = read_ply(path)
+    return {"means": torch.from_numpy(ply["means"]), "quats": torch.from_numpy(ply["quats"]),
+            "scales": torch.exp(torch.from_numpy(ply["log_scales"])),
+            "opacities": torch.sigmoid(torch.from_numpy(ply["opacity_logits"])),
+            "colors": torch.from_numpy(np.clip(ply["colors"], 0, 1))}

@@ -139,7 +139,7 @@ def figure(path: Path, scene: str, seed: int, frames: int, runs: dict[str, Path]
     from dy3dgs.eval.images import psnr
     from dy3dgs.eval.trajectory_io import read_tum_trajectory
     from dy3dgs.mapping.mapper import _renderer_K
-    from dy3dgs.mapping.ply import read_ply
+    from dy3dgs.mapping.ply import renderable_from_ply
     from dy3dgs.mapping.render.cpu_renderer import CpuRenderer
     from dy3dgs.mapping.views import mask_overlay
 
@@ -149,11 +149,7 @@ def figure(path: Path, scene: str, seed: int, frames: int, runs: dict[str, Path]
     renderer = CpuRenderer()
     maps, trajectories = {}, {}
     for loss, run_dir in runs.items():
-        ply = read_ply(run_dir / "map.ply")
-        maps[loss] = {"means": torch.from_numpy(ply["means"]), "quats": torch.from_numpy(ply["quats"]),
-                      "scales": torch.exp(torch.from_numpy(ply["log_scales"])),
-                      "opacities": torch.sigmoid(torch.from_numpy(ply["opacity_logits"])),
-                      "colors": torch.from_numpy(np.clip(ply["colors"], 0, 1))}
+        maps[loss] = renderable_from_ply(run_dir / "map.ply")
         trajectories[loss] = read_tum_trajectory(run_dir / "trajectory.txt")
     times = sequence.timestamps()
     # every 5th frame, those with the most dynamic pixels first (where ghosts would show)
