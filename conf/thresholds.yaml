@@ -18,31 +18,31 @@ synthetic:
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0044, 0.0037, 0.0075], median: 0.0044, note: '2026-12-18, 2-core CPU, commit 8b74fff, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0044, 0.0037, 0.0075], median: 0.0044, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
     - name: fused+single_pass+sensor
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: sensor}
       slow: true
       ate_rmse_max_m: 0.017
-      measured: {seeds: [0.0043, 0.0056, 0.0071], median: 0.0056, note: '2026-12-18, 2-core CPU, commit 8b74fff, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0043, 0.0056, 0.0055], median: 0.0055, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
     - name: fused+single_pass+map
       seq: synth_balloon
       variant: {mask: fused, pose: single_pass, depth: map}
       frames: 60
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0051, 0.0048, 0.0064], median: 0.0051, note: '2026-12-18, 2-core CPU, commit 8b74fff, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0051, 0.0048, 0.0045], median: 0.0048, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
     - name: fused+iterative+map
       seq: synth_balloon
       variant: {mask: fused, pose: iterative, depth: map}
       frames: 60
       slow: true
       ate_rmse_max_m: 0.014
-      measured: {seeds: [0.0050, 0.0047, 0.0063], median: 0.0050, note: '2026-12-18, 2-core CPU, commit 8b74fff, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0050, 0.0047, 0.0045], median: 0.0047, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
     - name: fused+single_pass+map
       seq: synth_static          # the control: masking must not hurt a static scene
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0041, 0.0039, 0.0073], median: 0.0041, note: '2026-12-18, 2-core CPU, commit 8b74fff, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0041, 0.0039, 0.0073], median: 0.0041, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
   # median over the seeds of ATE(variant) / ATE(same variant with mask=none), on the same frames
   ratios:
     - name: fused-vs-none+map
@@ -55,7 +55,7 @@ synthetic:
         tracks these clips about as well as fused (balloon 60 frames: ratios 0.97, 1.01, 3.84 - seed 2 is worse
         WITH the mask; walking 40: 1.06, 0.99, 0.41; box 60: 0.88, 0.68, 0.89): re-set this gate (a longer or more
         dynamic clip) or make the mask pay again"
-      measured: {seeds: [1.0713, 1.0320, 1.0858], median: 1.0713, note: '2026-12-18, 2-core CPU, commit 8b74fff, python -m dy3dgs.eval.gates'}
+      measured: {seeds: [1.0713, 1.0320, 0.7647], median: 1.0320, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
 
 # real: `make test-slow`, only for sequences present under the data root. The ceiling of each sequence is
 # tolerance_factor x the paper's published keyframe ATE of `method` for it (conf/published/<table>.yaml), for the

@@ -16,7 +16,8 @@ class FrontEndConfig:
 
     process_width, process_height: front-end resolution (height None keeps the aspect ratio); cell_px: one point
     track per cell of this size; ego_guess: 'ransac' | 'constant_velocity', the motion the masks judge against;
-    ego_ransac_px: its inlier threshold (px); ego_tight_refit: 'rgbd' | 'always' | 'never', re-fit the chosen
+    ego_ransac_px: its inlier threshold (px) on the dense flow; ego_map_ransac_px, ego_map_ransac_px_measured: the
+    same on the map tracks, monocular and with measured depth (sensor or network); ego_tight_refit: 'rgbd' | 'always' | 'never', re-fit the chosen
     guess on what it explains to a quarter of that (`pose_base.refine_pose_tight`; measured a gain with sensor
     depth, mixed monocular); pose_mask_dilate_px: the dynamic mask is grown by this many px before
     the pose solve (flow bleeds across moving boundaries); use_map_tracks: solve against the static map points with
@@ -32,6 +33,8 @@ class FrontEndConfig:
     cell_px: int = 8
     ego_guess: str = "ransac"
     ego_ransac_px: float = 1.0
+    ego_map_ransac_px: float = 2.0
+    ego_map_ransac_px_measured: float = 1.0
     ego_tight_refit: str = "rgbd"
     pose_mask_dilate_px: int = 4
     use_map_tracks: bool = True

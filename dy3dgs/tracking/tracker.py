@@ -351,10 +351,15 @@ class Tracker:
         if fe.ego_guess == "constant_velocity":
             return prior
         tight_px = 0.25 * fe.ego_ransac_px
-        # the first keyframe's tracks were spawned before any mask existed: not yet a trustworthy reference
-        if fe.use_map_tracks and len(self.keyframe_indices) >= 2 and len(map_points) >= 40:
-            on_map = solve_pnp_robust(map_points, map_pixels, self.K, prior, 2.0 * fe.ego_ransac_px, 60, 30,
-                                      0.3, fe.ego_ransac_px)
+        # The map tracks are LK-measured against their keyframe (~0.05 px on static points), the dense flow only
+        # to ~0.6 px: where a mover shifts by a couple of pixels the flow's RANSAC settles on a compromise, the
+        # map's does not. Monocular map points carry triangulation error, hence the looser threshold there; with
+        # measured depth the first keyframe's tracks (spawned before any mask existed) serve too, RANSAC setting
+        # its movers aside - the dense flow's guess put the first frames of RGB-D runs 3-5 cm off.
+        min_keyframes = 2 if self._map_only else 1
+        if fe.use_map_tracks and len(self.keyframe_indices) >= min_keyframes and len(map_points) >= 40:
+            map_px = fe.ego_map_ransac_px if self._map_only else fe.ego_map_ransac_px_measured
+            on_map = solve_pnp_robust(map_points, map_pixels, self.K, prior, map_px, 60, 30, 0.3, fe.ego_ransac_px)
             if on_map.ok:
                 best = tightest_explanation((on_map.T_c1_c0, prior, np.eye(4)), map_points, map_pixels, self.K,
                                             tight_px)
