@@ -56,6 +56,12 @@ render_fill_below: 0.0      # Gaussian-map render fills the map depth when point
                             # measured no more accurate than the point fill, at 28 % of the tracking FPS) ...
 render_fill_tolerance: 0.05 # ... scaled to the points, and only when it agrees with them (MAD of log depth ratio)
 point_fill_levels: 4        # holes of the map depth up to ~2^levels px from a map point are interpolated (0 = off)
+rolling_shutter_s: 0.0      # the camera's top-to-bottom readout time (s; 0 = global shutter): tracked positions are
+                            # corrected for the rotation over their row's readout before the pose solve
+                            # and in bundle adjustment (dy3dgs/tracking/rolling_shutter.py). A camera property,
+                            # like its calibration. Off: 0.02 (the generator's readout) helps smooth scenes (box
+                            # 1.01 -> 0.83 cm on the tuning seeds) but loses on walking and every handheld replay
+                            # (results/rolling_shutter.md)
 seed: 0                     # RNG seed (point subsets), added to the run's seed (seed + repeat)
 track_refinement:           # re-measure the flow-chained tracks against the latest keyframe (pyramidal LK)
   enabled: true

@@ -44,6 +44,7 @@ class FrontEndConfig:
     render_fill_below: float = 0.0
     render_fill_tolerance: float = 0.05
     point_fill_levels: int = 4
+    rolling_shutter_s: float = 0.0
 
 
 @dataclass

@@ -15,6 +15,7 @@ from dy3dgs.geometry import invert
 from dy3dgs.tracking.bundle_adjustment import local_bundle_adjustment
 from dy3dgs.tracking.config import LocalMapConfig
 from dy3dgs.tracking.point_tracks import TrackSet, render_point_depth
+from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter
 from dy3dgs.tracking.track_refinement import TrackRefinementConfig, backward_check, refine_from_reference
 from dy3dgs.tracking.two_view import parallax_deg, triangulate
 from dy3dgs.types import Intrinsics, Trajectory
@@ -27,7 +28,7 @@ class LocalMap:
     draws its random subsets from one seeded stream."""
 
     def __init__(self, config: LocalMapConfig, refinement: TrackRefinementConfig, processing: Intrinsics,
-                 monocular: bool, rng: np.random.Generator) -> None:
+                 monocular: bool, rng: np.random.Generator, rolling_shutter_s: float = 0.0) -> None:
         self.config, self.refinement = config, refinement
         self.proc, self.K = processing, processing.K
         self.monocular = monocular
@@ -37,6 +38,9 @@ class LocalMap:
         self.kf_poses: dict[int, np.ndarray] = {}
         self.frames: list[tuple[float, int, np.ndarray]] = []  # (timestamp, anchor keyframe, T_kf^-1 T_wc)
         self.kf_gray: dict[int, np.ndarray] = {}  # keyframe -> grey image the tracks are re-measured against
+        self.rolling_shutter_s = rolling_shutter_s  # readout time: BA corrects observations (rolling_shutter.py)
+        self._kf_slots: dict[int, int] = {}  # keyframe -> its entry in `frames`
+        self._kf_incoming: dict[int, tuple[np.ndarray, float]] = {}  # keyframe -> (R_c1_c0, s) of the step into it
 
     # ----- keyframes and frames ----------------------------------------------------------------------------
     @property
@@ -242,7 +246,14 @@ class LocalMap:
                         cell_px: int) -> np.ndarray:
         """Make frame `index` a keyframe: observe, map new points, bundle-adjust, spawn tracks away from the HxW
         `forbidden` pixels (processing-resolution `gray` picks their spots) -> refined T_wc."""
+        if self.frames:
+            # the step into this keyframe as tracked (the rolling-shutter correction's rotation rate)
+            stamp_before = self.frames[-1][0]
+            T_step = invert(T_wc) @ self.frame_pose(-1)
+            if timestamp > stamp_before:
+                self._kf_incoming[index] = (T_step[:3, :3], timestamp - stamp_before)
         self.add_keyframe(index, T_wc, refine_gray)
+        self._kf_slots[index] = len(self.frames)
         self.frames.append((timestamp, index, np.eye(4)))
         self.tracks.observe(index)
         if self.monocular or depth is None:
@@ -268,6 +279,8 @@ class LocalMap:
         fixed = set(window[:min(n_fixed, len(window) - 1)])
         if self.config.ba_birth_anchors:
             self._add_birth_anchors(window, poses, obs, fixed)
+        if self.rolling_shutter_s > 0:
+            obs = {k: (ids, self._global_shutter(k, uv)) for k, (ids, uv) in obs.items()}
         result = local_bundle_adjustment(poses, obs, self.tracks.xyz, self.K, fixed, self.config.ba_huber_px,
                                          self.config.ba_max_points, self.config.ba_iterations, rng=self.rng,
                                          anchors=self.tracks.anchor,
@@ -280,6 +293,36 @@ class LocalMap:
             self.tracks.xyz[i] = X
         if len(result.outlier_ids):
             self.tracks.xyz[result.outlier_ids] = np.nan
+
+    def _global_shutter(self, kf: int, uv: np.ndarray) -> np.ndarray:
+        """(n, 2) observations of keyframe `kf` (processing px) -> where a global shutter would have seen them, with
+        the camera's rotation rate around the keyframe from its neighbouring frames (`rolling_shutter.py`)."""
+        rate = self._rotation_rate(kf)
+        if rate is None:
+            return uv
+        R, dt = rate
+        return correct_rolling_shutter(uv, self.K, self.proc.height, R, self.rolling_shutter_s, dt)
+
+    def _rotation_rate(self, kf: int) -> tuple[np.ndarray, float] | None:
+        """The camera's rotation around keyframe `kf`: (R_c1_c0 over the interval, interval s), from the frame
+        before it to the frame after it where that one exists (a central difference: a hand's shake turns within a
+        frame interval), else from the frame before; None for a keyframe made without a tracked frame before it.
+
+        Both halves are relative motions as tracked (the step into the keyframe, kept when it was made, and the
+        step out of it, which the next frame stores relative to it): frame poses anchored to different keyframes
+        would add the difference between those keyframes' bundle-adjustment corrections."""
+        incoming = self._kf_incoming.get(kf)
+        if incoming is None:
+            return None
+        R_in, dt_in = incoming
+        slot = self._kf_slots.get(kf)
+        if slot is not None and slot + 1 < len(self.frames) and self.frames[slot + 1][1] == kf:
+            stamp_next, _, rel = self.frames[slot + 1]
+            dt_out = stamp_next - self.frames[slot][0]
+            if dt_out > 0:
+                # rel = T_kf^-1 T_wc(next): points of the keyframe's camera in the next one's are rel^-1
+                return rel[:3, :3].T @ R_in, dt_in + dt_out
+        return R_in, dt_in
 
     def _add_birth_anchors(self, window: list[int], poses: dict, obs: dict, fixed: set[int]) -> None:
         """Add, as fixed views, the keyframes older than the window where the window's points were first seen, with

@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 
 from dy3dgs.depth.base import DepthContext, DepthSource
+from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter
 from dy3dgs.depth.map_depth import MapDepth, checked_render_fill, fill_holes_push_pull
 from dy3dgs.flow.base import FlowEstimator
 from dy3dgs.geometry import invert, rotation_angle_deg
@@ -105,12 +106,14 @@ class Tracker:
         self.K = self.proc.K
         self._rng = np.random.default_rng(self.config.seed)
         self.map = LocalMap(self.config.local_map, self.config.track_refinement, self.proc, self._map_only,
-                            self._rng)
+                            self._rng, fe.rolling_shutter_s)
         self.initialiser = MonocularInitialiser(self.config.initialisation, self.map, fe.cell_px)
         self._render_depth: RenderDepthFn | None = None
         self._gray_now: np.ndarray | None = None  # the frame's grey image at the track refinement's resolution
         self._prev: _Previous | None = None
         self._velocity = np.eye(4)
+        self._last_timestamp: float | None = None
+        self._frame_dt = 0.0  # seconds since the previous frame
         self._steps: list[float] = []
         self._consecutive_lost = 0
         self.lost_frames = 0
@@ -144,6 +147,9 @@ class Tracker:
         timings = dict.fromkeys(("flow", "mask", "pose", "network_update", "ba"), 0.0)
         rgb, sensor_depth = self._downsize(frame)
         small = Frame(frame.index, frame.timestamp, rgb, sensor_depth)
+        # the frame interval, over which the motion prior's rotation happened (the rolling-shutter correction)
+        self._frame_dt = frame.timestamp - self._last_timestamp if self._last_timestamp is not None else 0.0
+        self._last_timestamp = frame.timestamp
         refinement = self.config.track_refinement
         if refinement.enabled:
             self._gray_now = self._gray(frame.rgb if refinement.full_resolution else rgb)
@@ -253,7 +259,9 @@ class Tracker:
         usable = mapped & inside
         if prev.unsafe is not None:
             usable &= ~self.tracks.on_mask(self._dilate(prev.unsafe, self.fe.pose_mask_dilate_px))
-        guess = self._ego_guess(flow, prev.depth, prior, prev.unsafe, cam0[usable], predicted[usable])
+        frame_dt = self._frame_dt
+        guess = self._ego_guess(flow, prev.depth, prior, prev.unsafe, cam0[usable],
+                                self._global_shutter(predicted[usable], prior, frame_dt))
         depth1 = None
         if not self._map_only:
             depth1 = self._frame_depth(small, prev.T_wc @ invert(guess))
@@ -271,7 +279,7 @@ class Tracker:
             grown = self._dilate(mask_result.unsafe_for_pose, self.fe.pose_mask_dilate_px)
             use = mapped & inside & ~self.tracks.on_mask(grown)
             if self.fe.use_map_tracks and use.sum() >= 6:
-                map_points, map_pixels = cam0[use], predicted[use]
+                map_points, map_pixels = cam0[use], self._global_shutter(predicted[use], guess, frame_dt)
             else:
                 map_points = map_pixels = None
             result = self.pose(PoseInputs(flow, prev.depth, ~grown, self.K, prev.rgb, small.rgb, guess,
@@ -374,6 +382,14 @@ class Tracker:
         candidates = (coarse.T_c1_c0, prior, np.eye(4)) if coarse.ok else (prior, np.eye(4))
         best = tightest_explanation(candidates, points, pixels, self.K, tight_px)
         return self._tight_refit(best, points, pixels, tight_px)
+
+    def _global_shutter(self, uv: np.ndarray, T_c1_c0: np.ndarray, frame_dt_s: float) -> np.ndarray:
+        """(n, 2) tracked positions (processing px) -> where a global shutter would have seen them, given the
+        camera's motion over the frame interval (`rolling_shutter.py`; unchanged when `rolling_shutter_s` is 0)."""
+        if self.fe.rolling_shutter_s <= 0 or frame_dt_s <= 0:
+            return uv
+        return correct_rolling_shutter(uv, self.K, self.proc.height, T_c1_c0[:3, :3], self.fe.rolling_shutter_s,
+                                       frame_dt_s)
 
     def _tight_refit(self, T: np.ndarray, points: np.ndarray, pixels: np.ndarray, tight_px: float) -> np.ndarray:
         """The guess re-fitted on what it explains to `tight_px` (`pose_base.refine_pose_tight`), on at most
