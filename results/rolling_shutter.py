@@ -66,24 +66,21 @@ def main() -> None:
         return "failed" if ate is None else f"{ate:.2f} ({frames} frames)"
 
     lines = [
-        "# Rolling shutter on the handheld box replay: ours and DSO, with and without it",
+        "# Rolling shutter on the box scene (smooth and handheld paths): ours and DSO, with and without it",
         "",
         f"Made by `python {Path(__file__).relative_to(ROOT)} --seeds {' '.join(map(str, args.seeds))}`"
-        " (DY3DGS_DSO set for DSO). Box scene along the real handheld path, 300 frames, monocular, mapping off;",
+        " (DY3DGS_DSO set for DSO). Box scene along its own smooth path and the real handheld path, 300 frames, monocular, mapping off;",
         "Sim(3) ATE in cm over the frames each method tracked. 'global' is the same sequence with",
         "`+seq.knobs.rolling_shutter_s=0`, every other camera fault kept; 'ours corrected' runs ours with",
         "`tracking.rolling_shutter_s=0.02` on the rolling-shutter sequence. Generator seeds are tuning seeds:",
-        "this is a diagnosis, not a table's figures. The text below the table is",
-        "`results/rolling_shutter_notes.md`, written by hand from these figures.",
+        "this is a diagnosis, not a table's figures.",
         "",
         "| path | method | seed | " + " | ".join(SHUTTERS) + " |",
         "|---|---|---|" + "---|" * len(SHUTTERS),
     ]
     lines += [f"| {path} | {method} | {seed} | " + " | ".join(cell(c) for c in cells) + " |"
               for path, method, seed, cells in rows]
-    notes = Path(__file__).with_name("rolling_shutter_notes.md")
-    if notes.exists():
-        lines += ["", notes.read_text().rstrip()]
+    lines += ["", "What these figures say, and what was tried with them: `results/rolling_shutter_notes.md`."]
     Path(args.out).write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}")
 
