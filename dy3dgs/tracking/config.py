@@ -17,16 +17,17 @@ class FrontEndConfig:
     process_width, process_height: front-end resolution (height None keeps the aspect ratio); cell_px: one point
     track per cell of this size; ego_guess: 'ransac' | 'constant_velocity', the motion the masks judge against;
     ego_ransac_px: its inlier threshold (px) on the dense flow; ego_map_ransac_px, ego_map_ransac_px_measured: the
-    same on the map tracks, monocular and with measured depth (sensor or network); ego_tight_refit: 'rgbd' | 'always' | 'never', re-fit the chosen
-    guess on what it explains to a quarter of that (`pose_base.refine_pose_tight`; measured a gain with sensor
-    depth, mixed monocular); pose_mask_dilate_px: the dynamic mask is grown by this many px before
+    same on the map tracks, monocular and with measured depth (sensor or network); ego_tight_refit: 'rgbd' |
+    'always' | 'never', re-fit the chosen guess on what it explains to a quarter of that
+    (`pose_base.refine_pose_tight`; measured a gain with sensor depth, mixed monocular); pose_mask_dilate_px: the dynamic mask is grown by this many px before
     the pose solve (flow bleeds across moving boundaries); use_map_tracks: solve against the static map points with
     their tracks (frame-to-map; off = frame-to-frame dense flow); max_rotation_deg, max_step_factor: a larger
     rotation, or a translation this many times the recent median, is a tracking failure; splat_px: half-size of a
     map point's square in the map depth; render_fill_below, render_fill_tolerance: the Gaussian map's render fills
     the map depth where the points cover less of the view than this, scaled to the points and only when it agrees
     with them (MAD of the log depth ratio); point_fill_levels: holes up to ~2**levels px from a map point are
-    interpolated (0 = off)."""
+    interpolated (0 = off); rolling_shutter_s: the camera's top-to-bottom readout time (s), 0 = global shutter
+    (`rolling_shutter.py`)."""
 
     process_width: int = 320
     process_height: int | None = 240

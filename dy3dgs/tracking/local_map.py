@@ -246,14 +246,15 @@ class LocalMap:
                         cell_px: int) -> np.ndarray:
         """Make frame `index` a keyframe: observe, map new points, bundle-adjust, spawn tracks away from the HxW
         `forbidden` pixels (processing-resolution `gray` picks their spots) -> refined T_wc."""
-        if self.frames:
+        if self.rolling_shutter_s > 0 and self.frames:
             # the step into this keyframe as tracked (the rolling-shutter correction's rotation rate)
             stamp_before = self.frames[-1][0]
             T_step = invert(T_wc) @ self.frame_pose(-1)
             if timestamp > stamp_before:
                 self._kf_incoming[index] = (T_step[:3, :3], timestamp - stamp_before)
         self.add_keyframe(index, T_wc, refine_gray)
-        self._kf_slots[index] = len(self.frames)
+        if self.rolling_shutter_s > 0:
+            self._kf_slots[index] = len(self.frames)
         self.frames.append((timestamp, index, np.eye(4)))
         self.tracks.observe(index)
         if self.monocular or depth is None:

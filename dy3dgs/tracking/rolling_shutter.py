@@ -4,8 +4,8 @@ have seen them.
 A rolling-shutter sensor reads its rows top to bottom over `readout_s`. The middle row sees the frame's instant
 (its timestamp); row v is read tau(v) = (v / (H - 1) - 1/2) * readout_s later. A camera turning at angular
 velocity w therefore bends every frame: the point seen at row v was seen by the camera rotated by exp(w tau(v)).
-Over a readout of 20 ms a hand's shake turns the camera by a few hundredths of a degree, about a pixel at the
-processing resolution, and the error is different in every frame.
+Over a readout of 20 ms a hand's shake (~0.07 rad/s) turns the camera by about 0.04 degrees, a few tenths of a
+pixel at the processing resolution, and the error is different in every frame.
 
 The correction here is rotation-only (a camera's translation over 20 ms moves near points by far less) and
 first-order in time: the rotation over the readout is the fraction tau / frame_dt of the frame-to-frame rotation
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dy3dgs.geometry import so3_exp, so3_log
+from dy3dgs.geometry import so3_log
 
 
 def correct_rolling_shutter(uv: np.ndarray, K: np.ndarray, height: int, R_c1_c0: np.ndarray, readout_s: float,
@@ -46,8 +46,3 @@ def correct_rolling_shutter(uv: np.ndarray, K: np.ndarray, height: int, R_c1_c0:
     z = np.where(np.abs(corrected[:, 2]) < 1e-12, 1e-12, corrected[:, 2])
     pix = (corrected / z[:, None]) @ K.T
     return pix[:, :2]
-
-
-def rotation_over(fraction: float, R_c1_c0: np.ndarray) -> np.ndarray:
-    """3x3 rotation over `fraction` of a frame interval at the constant angular velocity of R_c1_c0 (tests)."""
-    return so3_exp(fraction * so3_log(R_c1_c0))

@@ -27,7 +27,6 @@ import cv2
 import numpy as np
 
 from dy3dgs.depth.base import DepthContext, DepthSource
-from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter
 from dy3dgs.depth.map_depth import MapDepth, checked_render_fill, fill_holes_push_pull
 from dy3dgs.flow.base import FlowEstimator
 from dy3dgs.geometry import invert, rotation_angle_deg
@@ -40,6 +39,7 @@ from dy3dgs.tracking.local_map import LocalMap
 from dy3dgs.tracking.mask_carry import warp_map_forward, warp_mask_forward
 from dy3dgs.tracking.pose_base import (PoseEstimator, PoseInputs, flow_correspondences, reprojection,
                                       refine_pose_tight, solve_pnp_robust, tightest_explanation)
+from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter
 from dy3dgs.types import Frame, Intrinsics, Trajectory
 
 RenderDepthFn = Callable[[np.ndarray, Intrinsics], "np.ndarray | None"]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dy3dgs.geometry import so3_exp
-from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter, rotation_over
+from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter
 
 K = np.array([[267.5, 0.0, 159.5], [0.0, 267.5, 119.5], [0.0, 0.0, 1.0]])
 HEIGHT, FRAME_DT, READOUT = 240, 1 / 30, 0.02
@@ -52,12 +52,6 @@ def test_global_shutter_and_still_camera_leave_positions_alone(scene):
     assert np.array_equal(correct_rolling_shutter(observed, K, HEIGHT, so3_exp([0.01, 0, 0]), 0.0, FRAME_DT),
                           observed)
     assert np.allclose(correct_rolling_shutter(observed, K, HEIGHT, np.eye(3), READOUT, FRAME_DT), observed)
-
-
-def test_rotation_over_a_fraction_of_a_frame():
-    R = so3_exp([0.02, -0.01, 0.005])
-    half = rotation_over(0.5, R)
-    assert np.allclose(half @ half, R, atol=1e-12)
 
 
 def test_bad_frame_interval_is_refused():
