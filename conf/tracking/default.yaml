@@ -35,7 +35,8 @@ ego_map_ransac_px: 2.0      # ... on the map tracks, monocular (1.0 measured wor
 ego_map_ransac_px_measured: 1.0  # ... with measured depth (sensor, network), where the first keyframe's tracks serve
                             # too (2.0 and the dense flow's guess until the second keyframe: RGB-D tuning seeds
                             # 10-13 + handheld 10/11, mean cm 0.84 -> 0.82 walking, 0.41 -> 0.34 static camera
-                            # + person, 0.73 -> 0.67 handheld walking, none worse by more than 0.01)
+                            # + person, 0.73 -> 0.67 handheld walking, none worse by more than 0.01; Sim(3),
+                            # scripts/tune_seeds.sh NAME depth=sensor before and after, tune_compare.py --sim3)
 ego_tight_refit: rgbd       # re-fit the guess on what it explains to a quarter of that (a mover's pull at 1 px):
                             # rgbd | always | never (tuning seeds: RGB-D better on all five scenes, monocular mixed)
 pose_mask_dilate_px: 4      # dynamic mask grown by this many px before the pose solve
