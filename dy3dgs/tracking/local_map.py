@@ -15,7 +15,7 @@ from dy3dgs.geometry import invert
 from dy3dgs.tracking.bundle_adjustment import local_bundle_adjustment
 from dy3dgs.tracking.config import LocalMapConfig
 from dy3dgs.tracking.point_tracks import TrackSet, render_point_depth
-from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter
+from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter, unbend
 from dy3dgs.tracking.track_refinement import TrackRefinementConfig, backward_check, refine_from_reference
 from dy3dgs.tracking.two_view import parallax_deg, triangulate
 from dy3dgs.types import Intrinsics, Trajectory
@@ -41,6 +41,7 @@ class LocalMap:
         self.rolling_shutter_s = rolling_shutter_s  # readout time: BA corrects observations (rolling_shutter.py)
         self._kf_slots: dict[int, int] = {}  # keyframe -> its entry in `frames`
         self._kf_incoming: dict[int, tuple[np.ndarray, float]] = {}  # keyframe -> (R_c1_c0, s) of the step into it
+        self._kf_bending: dict[int, np.ndarray] = {}  # keyframe -> its bending (rad; rolling_shutter_estimate)
 
     # ----- keyframes and frames ----------------------------------------------------------------------------
     @property
@@ -243,9 +244,13 @@ class LocalMap:
     # ----- keyframe update and bundle adjustment -------------------------------------------------------------
     def keyframe_update(self, index: int, timestamp: float, T_wc: np.ndarray, gray: np.ndarray,
                         refine_gray: np.ndarray | None, depth: np.ndarray | None, forbidden: np.ndarray,
-                        cell_px: int) -> np.ndarray:
+                        cell_px: int, bending: np.ndarray | None = None) -> np.ndarray:
         """Make frame `index` a keyframe: observe, map new points, bundle-adjust, spawn tracks away from the HxW
-        `forbidden` pixels (processing-resolution `gray` picks their spots) -> refined T_wc."""
+        `forbidden` pixels (processing-resolution `gray` picks their spots) -> refined T_wc. bending: the frame's
+        rolling-shutter bending (3,) rad (`rolling_shutter.refine_pose_bending`), or None; bundle adjustment
+        unbends its observations with it."""
+        if bending is not None:
+            self._kf_bending[index] = np.asarray(bending, dtype=np.float64).copy()
         if self.rolling_shutter_s > 0 and self.frames:
             # the step into this keyframe as tracked (the rolling-shutter correction's rotation rate)
             stamp_before = self.frames[-1][0]
@@ -282,6 +287,8 @@ class LocalMap:
             self._add_birth_anchors(window, poses, obs, fixed)
         if self.rolling_shutter_s > 0:
             obs = {k: (ids, self._global_shutter(k, uv)) for k, (ids, uv) in obs.items()}
+        elif self._kf_bending:
+            obs = {k: (ids, self._unbend(k, uv)) for k, (ids, uv) in obs.items()}
         result = local_bundle_adjustment(poses, obs, self.tracks.xyz, self.K, fixed, self.config.ba_huber_px,
                                          self.config.ba_max_points, self.config.ba_iterations, rng=self.rng,
                                          anchors=self.tracks.anchor,
@@ -294,6 +301,12 @@ class LocalMap:
             self.tracks.xyz[i] = X
         if len(result.outlier_ids):
             self.tracks.xyz[result.outlier_ids] = np.nan
+
+    def _unbend(self, kf: int, uv: np.ndarray) -> np.ndarray:
+        """(n, 2) observations of keyframe `kf` -> where its middle row would have seen them, with the bending
+        the tracker solved for it (`rolling_shutter.unbend`); unchanged for a keyframe without one."""
+        bending = self._kf_bending.get(kf)
+        return uv if bending is None else unbend(uv, self.K, self.proc.height, bending)
 
     def _global_shutter(self, kf: int, uv: np.ndarray) -> np.ndarray:
         """(n, 2) observations of keyframe `kf` (processing px) -> where a global shutter would have seen them, with

@@ -15,9 +15,11 @@ raw image positions.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from dy3dgs.geometry import so3_log
+from dy3dgs.geometry import se3_exp, so3_log
 
 
 def correct_rolling_shutter(uv: np.ndarray, K: np.ndarray, height: int, R_c1_c0: np.ndarray, readout_s: float,
@@ -46,3 +48,111 @@ def correct_rolling_shutter(uv: np.ndarray, K: np.ndarray, height: int, R_c1_c0:
     z = np.where(np.abs(corrected[:, 2]) < 1e-12, 1e-12, corrected[:, 2])
     pix = (corrected / z[:, None]) @ K.T
     return pix[:, :2]
+
+
+def row_fraction(v: np.ndarray, height: int) -> np.ndarray:
+    """(n,) pixel rows -> (n,) fraction of the readout between the middle row and each row, in [-1/2, 1/2]."""
+    return np.asarray(v, dtype=np.float64) / max(height - 1, 1) - 0.5
+
+
+def unbend(uv: np.ndarray, K: np.ndarray, height: int, bending: np.ndarray) -> np.ndarray:
+    """(n, 2) pixel positions seen by a rolling shutter -> (n, 2) positions at the middle row's instant, float64.
+
+    bending: (3,) rotation vector (rad) the scene's points turn by in camera coordinates over the whole readout,
+    top row to bottom row (`refine_pose_bending` estimates it; `correct_rolling_shutter` derives it from a rate and
+    a readout time). First order, rotation only, like `correct_rolling_shutter`."""
+    uv = np.asarray(uv, dtype=np.float64)
+    bending = np.asarray(bending, dtype=np.float64)
+    if len(uv) == 0 or not np.isfinite(bending).all() or float(np.abs(bending).max()) < 1e-12:
+        return uv.copy()
+    fraction = row_fraction(uv[:, 1], height)
+    rays = np.concatenate([uv, np.ones((len(uv), 1))], axis=1) @ np.linalg.inv(K).T
+    corrected = rays - fraction[:, None] * np.cross(bending[None, :], rays)
+    z = np.where(np.abs(corrected[:, 2]) < 1e-12, 1e-12, corrected[:, 2])
+    return ((corrected / z[:, None]) @ K.T)[:, :2]
+
+
+@dataclass
+class BendingSolve:
+    """T_c1_c0: 4x4 pose of the frame's middle row; bending: (3,) rad over the readout (`unbend`'s argument);
+    significance: the fit's gain from the bending, in units of its residual variance - about chi-square with 3
+    degrees of freedom where the frame has no bending to see (16 is its 0.1 % tail)."""
+
+    T_c1_c0: np.ndarray
+    bending: np.ndarray
+    significance: float
+
+
+def refine_pose_bending(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: np.ndarray, height: int,
+                        huber_px: float, prior_sigma_rad: float, iterations: int = 3) -> BendingSolve:
+    """A rolling-shutter pose solve: the frame's pose and its bending from the frame's own correspondences.
+
+    4x4 T (camera-0 points -> the frame's middle-row camera, e.g. a global-shutter solve's), (n, 3) camera-0
+    points, (n, 2) pixels where the frame saw them -> BendingSolve.
+
+    Model: the point Y = T X is seen at row v through the camera turned by s(v) b (s = `row_fraction`), so its
+    pixel is pi(Y + s(v) b x Y). Nine unknowns by Gauss-Newton with Huber weights at `huber_px` (left pose
+    perturbation, as `pose_base.refine_pose_huber`; from a converged global-shutter pose one step nearly
+    suffices), and a zero-mean Gaussian prior on b of `prior_sigma_rad`, weighed against the residuals' own
+    variance. Why from the frame itself: the rate a hand turns at changes within a frame interval, so the step
+    before the frame (the motion prior) mispredicts it by as much as it is (results/rolling_shutter_notes.md);
+    the bending of one frame is a few tenths of a pixel between its middle and its edge rows, against LK's
+    ~0.05 px on hundreds of tracks."""
+    T = T.copy()
+    b = np.zeros(3)
+    points = np.asarray(points, dtype=np.float64)
+    pixels = np.asarray(pixels, dtype=np.float64)
+    if len(points) < 12:
+        return BendingSolve(T, b, 0.0)
+    fraction = row_fraction(pixels[:, 1], height)
+    fx, fy = K[0, 0], K[1, 1]
+    cost_start = _huber_cost(T, b, points, pixels, fraction, K, huber_px)
+    dof = 2 * len(points) - 9
+    # the prior in the units of the data term: the global-shutter fit's residual variance per coordinate
+    prior = max(cost_start / dof, 1e-4) / prior_sigma_rad ** 2
+    for _ in range(iterations):
+        Y = points @ T[:3, :3].T + T[:3, 3]
+        Z = Y + fraction[:, None] * np.cross(b[None, :], Y)
+        front = Z[:, 2] > 1e-6
+        if front.sum() < 12:
+            break
+        Zf, sf = Z[front], fraction[front]
+        inv_z = 1.0 / Zf[:, 2]
+        xz, yz = Zf[:, 0] * inv_z, Zf[:, 1] * inv_z
+        r = np.stack([fx * xz + K[0, 2], fy * yz + K[1, 2]], axis=1) - pixels[front]
+        # projection Jacobian at Z; dZ/d(rho) = I, dZ/d(omega) = -[Z]x (the bending's own factor I + s[b]x is
+        # left out: b is a thousandth of a radian); dZ/db = -s [Y]x, s times the rotation's columns
+        Ju = np.empty((len(inv_z), 9))
+        Jv = np.empty((len(inv_z), 9))
+        Ju[:, 0], Ju[:, 1], Ju[:, 2] = fx * inv_z, 0.0, -fx * xz * inv_z
+        Ju[:, 3], Ju[:, 4], Ju[:, 5] = -fx * xz * yz, fx * (1 + xz * xz), -fx * yz
+        Jv[:, 0], Jv[:, 1], Jv[:, 2] = 0.0, fy * inv_z, -fy * yz * inv_z
+        Jv[:, 3], Jv[:, 4], Jv[:, 5] = -fy * (1 + yz * yz), fy * xz * yz, fy * xz
+        Ju[:, 6:] = sf[:, None] * Ju[:, 3:6]
+        Jv[:, 6:] = sf[:, None] * Jv[:, 3:6]
+        norm = np.sqrt(r[:, 0] ** 2 + r[:, 1] ** 2)
+        weight = np.where(norm <= huber_px, 1.0, huber_px / np.maximum(norm, 1e-12))[:, None]
+        Juw, Jvw = Ju * weight, Jv * weight
+        H = Juw.T @ Ju + Jvw.T @ Jv + 1e-6 * np.eye(9)
+        g = Juw.T @ r[:, 0] + Jvw.T @ r[:, 1]
+        H[6:, 6:] += prior * np.eye(3)
+        g[6:] += prior * b
+        delta = -np.linalg.solve(H, g)
+        T = se3_exp(delta[:6]) @ T
+        b = b + delta[6:]
+        if np.linalg.norm(delta) < 1e-8:
+            break
+    cost_end = _huber_cost(T, b, points, pixels, fraction, K, huber_px)
+    significance = (cost_start - cost_end) / max(cost_end / dof, 1e-12)
+    return BendingSolve(T, b, float(significance))
+
+
+def _huber_cost(T: np.ndarray, bending: np.ndarray, points: np.ndarray, pixels: np.ndarray, fraction: np.ndarray,
+                K: np.ndarray, huber_px: float) -> float:
+    """Sum of Huber costs (px^2: e^2 inside `huber_px`, linear beyond) of the bent model's reprojection errors."""
+    Y = points @ T[:3, :3].T + T[:3, 3]
+    Z = Y + fraction[:, None] * np.cross(bending[None, :], Y)
+    z = np.where(Z[:, 2] > 1e-6, Z[:, 2], 1e-6)
+    uv = np.stack([K[0, 0] * Z[:, 0] / z + K[0, 2], K[1, 1] * Z[:, 1] / z + K[1, 2]], axis=1)
+    e = np.linalg.norm(uv - pixels, axis=1)
+    return float(np.where(e <= huber_px, e ** 2, 2 * huber_px * e - huber_px ** 2).sum())

@@ -29,7 +29,7 @@ import numpy as np
 from dy3dgs.depth.base import DepthContext, DepthSource
 from dy3dgs.depth.map_depth import MapDepth, checked_render_fill, fill_holes_push_pull
 from dy3dgs.flow.base import FlowEstimator
-from dy3dgs.geometry import invert, rotation_angle_deg
+from dy3dgs.geometry import invert, rotation_angle_deg, so3_log
 from dy3dgs.masks.base import MaskInputs, MaskStrategy
 from dy3dgs.masks.residuals import fast_ego_flow
 from dy3dgs.tracking.config import TrackerConfig
@@ -37,9 +37,9 @@ from dy3dgs.tracking.initialisation import MonocularInitialiser
 from dy3dgs.tracking.keyframes import KeyframePolicy
 from dy3dgs.tracking.local_map import LocalMap
 from dy3dgs.tracking.mask_carry import warp_map_forward, warp_mask_forward
-from dy3dgs.tracking.pose_base import (PoseEstimator, PoseInputs, flow_correspondences, reprojection,
+from dy3dgs.tracking.pose_base import (PoseEstimator, PoseInputs, PoseResult, flow_correspondences, reprojection,
                                       refine_pose_tight, solve_pnp_robust, tightest_explanation)
-from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter
+from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter, refine_pose_bending
 from dy3dgs.types import Frame, Intrinsics, Trajectory
 
 RenderDepthFn = Callable[[np.ndarray, Intrinsics], "np.ndarray | None"]
@@ -48,6 +48,12 @@ RenderDepthFn = Callable[[np.ndarray, Intrinsics], "np.ndarray | None"]
 # correspondences the ego guess is re-fitted on (pose_base.refine_pose_tight): its 60 Gauss-Newton steps on all of
 # them cost 15-20 % of the RGB-D tracking FPS (box tuning seed 10); on 300, no measurable cost and most of the gain
 TIGHT_REFIT_POINTS = 300
+# the rolling-shutter bending's three unknowns want many tracks spread over the rows
+MIN_BENDING_POINTS = 60
+# a bending is kept where it lowers the fit's cost by this many residual variances (chi-square, 3 dof: 0.1 % tail)
+BENDING_SIGNIFICANCE = 16.0
+# frames over which the bending every keyframe shares is measured (`Tracker._solve_bending`)
+BENDING_SHARED_FRAMES = 30
 
 
 @dataclass
@@ -115,10 +121,14 @@ class Tracker:
         self._last_timestamp: float | None = None
         self._frame_dt = 0.0  # seconds since the previous frame
         self._steps: list[float] = []
+        self._recent_bending: list[np.ndarray] = []  # the last frames' solved bendings (rad)
+        self._step_rotations: list[float] = []  # the last steps' rotation angles (rad)
         self._consecutive_lost = 0
         self.lost_frames = 0
         self.last_failure = ""
         self.reinitialisations = 0
+        # rolling_shutter_estimate: frames whose bending was solved, and those where it was significant and kept
+        self.bending_solves = self.bending_frames = 0
 
     # ----- public API --------------------------------------------------------------------------------------
     @property
@@ -289,6 +299,11 @@ class Tracker:
             timings["pose"] += (t2 - t1) * 1e3
             if result.ok:
                 guess = result.T_c1_c0
+        bending = None
+        if self.fe.rolling_shutter_estimate:
+            t0 = time.perf_counter()
+            result, bending = self._solve_bending(result, map_points, map_pixels)
+            timings["pose"] += (time.perf_counter() - t0) * 1e3
         timings["network_update"] = (time.perf_counter() - t_rounds) * 1e3
         lost = not self._plausible(result)
         reinitialisations_before = self.reinitialisations
@@ -301,6 +316,7 @@ class Tracker:
             T_c1_c0 = result.T_c1_c0
             self._velocity = T_c1_c0.copy()
             self._steps = (self._steps + [float(np.linalg.norm(T_c1_c0[:3, 3]))])[-20:]
+            self._step_rotations = (self._step_rotations + [float(np.linalg.norm(so3_log(T_c1_c0[:3, :3])))])[-10:]
         T_wc = prev.T_wc @ invert(T_c1_c0)
         dynamic, unsafe = mask_result.mask, mask_result.unsafe_for_pose
         self.tracks.advance(flow, unsafe, predicted)
@@ -329,7 +345,7 @@ class Tracker:
                 T_wc = self.map.keyframe_update(frame.index, frame.timestamp, T_wc, self._gray(small.rgb),
                                                 self._gray_now, depth1,
                                                 self._dilate(forbidden, self.fe.pose_mask_dilate_px),
-                                                self.fe.cell_px)
+                                                self.fe.cell_px, bending=None if lost else bending)
                 timings["ba"] = (time.perf_counter() - t0) * 1e3
                 is_kf = True
             else:
@@ -382,6 +398,41 @@ class Tracker:
         candidates = (coarse.T_c1_c0, prior, np.eye(4)) if coarse.ok else (prior, np.eye(4))
         best = tightest_explanation(candidates, points, pixels, self.K, tight_px)
         return self._tight_refit(best, points, pixels, tight_px)
+
+    def _solve_bending(self, result: PoseResult | None, map_points: np.ndarray | None,
+                       map_pixels: np.ndarray | None) -> tuple[PoseResult | None, np.ndarray | None]:
+        """The pose re-solved with the frame's rolling-shutter bending as three more unknowns, on the map tracks the
+        pose explains to the solver's map RANSAC threshold (`rolling_shutter.refine_pose_bending`) -> (result with
+        that pose, (3,) bending rad for bundle adjustment), or (the result unchanged, None) where there is no map
+        to solve on or the bending does not explain the tracks significantly better than none.
+
+        The prior's width is the recent steps' median rotation: a readout shorter than the frame interval turns
+        the camera by less than a step, and a still camera cannot bend (its tracks' small structured errors -
+        a mover's edge, a poorly triangulated point - would otherwise pass for a bending)."""
+        if result is None or not result.ok or map_points is None or len(map_points) < MIN_BENDING_POINTS:
+            return result, None
+        uv, Y = reprojection(result.T_c1_c0, map_points, self.K)
+        gate_px = getattr(self.pose, "map_ransac_px", 2.0)
+        explained = (np.linalg.norm(uv - map_pixels, axis=1) < gate_px) & (Y[:, 2] > 0)
+        if explained.sum() < MIN_BENDING_POINTS:
+            return result, None
+        sigma = self.fe.rolling_shutter_prior_rad
+        if self._step_rotations:
+            sigma = max(sigma, float(np.median(self._step_rotations)))
+        solve = refine_pose_bending(result.T_c1_c0, map_points[explained], map_pixels[explained], self.K,
+                                    self.proc.height, getattr(self.pose, "huber_px", 1.0), sigma)
+        self.bending_solves += 1
+        if (not np.isfinite(solve.T_c1_c0).all() or not np.isfinite(solve.bending).all()
+                or solve.significance < BENDING_SIGNIFICANCE):
+            return result, None
+        self.bending_frames += 1
+        self._recent_bending = (self._recent_bending + [solve.bending])[-BENDING_SHARED_FRAMES:]
+        # bundle adjustment gets the frame's departure from the recent frames' median bending: a bending shared by
+        # every keyframe is one a bent map can take up as well (rolling-shutter structure from motion's degenerate
+        # case, the rows all read the same way), and fed back through the keyframes it bent the walking scene's map
+        # further frame after frame (tuning: the bending's median grew 3x over 300 frames)
+        shared = np.median(np.array(self._recent_bending), axis=0) if len(self._recent_bending) >= 5 else 0.0
+        return PoseResult(solve.T_c1_c0, result.inlier_ratio, result.ok, result.inliers), solve.bending - shared
 
     def _global_shutter(self, uv: np.ndarray, T_c1_c0: np.ndarray, frame_dt_s: float) -> np.ndarray:
         """(n, 2) tracked positions (processing px) -> where a global shutter would have seen them, given the
@@ -439,6 +490,7 @@ class Tracker:
                                     forbidden=dynamic)
         self._consecutive_lost = 0
         self._steps = []
+        self._step_rotations, self._recent_bending = [], []
         if self._map_only or depth is None:
             self.tracks.observe(frame.index)
             self.initialiser.start(frame.index)

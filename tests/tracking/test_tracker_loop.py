@@ -54,3 +54,29 @@ def test_monocular_map_depth_initialises_and_never_crashes(box_room, room_frames
     assert len(tracker.keyframe_indices) >= 3
     assert any(r.depth is not None for r in results)
     assert np.isfinite(tracker.trajectory().poses).all()
+
+
+def test_the_bending_estimate_does_no_harm_on_a_global_shutter(box_room, room_frames):
+    """The ray-cast room has no rolling shutter: the bending solve (tracking.rolling_shutter_estimate) runs on the
+    tracked frames, finds at most small bendings, and tracks as well as without it."""
+    errors = {}
+    for estimate in (False, True):
+        tracker, _, gt = run_tracker(box_room, room_frames, rolling_shutter_estimate=estimate)
+        errors[estimate] = ate(gt, tracker.trajectory(), "se3").rmse_m
+    assert tracker.bending_solves >= len(room_frames) // 2
+    # the residuals are not white: about half the frames pass the significance test (22 of 39 when written), with
+    # bendings of 0.3-1.1e-3 rad, mostly about the optical axis (results/rolling_shutter_notes.md); a hand's
+    # shake over a 20 ms readout bends by 1-3e-3
+    kept = [float(np.linalg.norm(b)) for b in tracker._recent_bending]
+    assert not kept or np.median(kept) < 1.5e-3
+    assert errors[True] < 1.2 * errors[False] + 0.002
+
+
+def test_the_bending_estimate_and_a_readout_time_exclude_each_other():
+    from dy3dgs.errors import ConfigError
+    from dy3dgs.tracking.config import TrackerConfig
+
+    with pytest.raises(ConfigError, match="rolling_shutter_s"):
+        TrackerConfig.from_options(rolling_shutter_estimate=True, rolling_shutter_s=0.02)
+    with pytest.raises(ConfigError, match="rolling_shutter_prior_rad"):
+        TrackerConfig.from_options(rolling_shutter_prior_rad=0.0)
