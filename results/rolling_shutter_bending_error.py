@@ -35,7 +35,7 @@ def main() -> None:
     args = parser.parse_args()
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=args.overrides + ["mapping.enabled=false", "save_figures=false",
-                                                            "tracking.rolling_shutter_estimate=true"])
+                                                            "tracking.rolling_shutter_estimate=always"])
     gt = pipeline.build_components(cfg)[0].ground_truth().trajectory
     slerp = Slerp(gt.timestamps, Rotation.from_matrix(gt.poses[:, :3, :3]))
     solve_bending = tracker_module.refine_pose_bending

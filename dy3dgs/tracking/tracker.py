@@ -300,7 +300,7 @@ class Tracker:
             if result.ok:
                 guess = result.T_c1_c0
         bending = None
-        if self.fe.rolling_shutter_estimate:
+        if self._estimates_bending:
             t0 = time.perf_counter()
             result, bending = self._solve_bending(result, map_points, map_pixels)
             timings["pose"] += (time.perf_counter() - t0) * 1e3
@@ -398,6 +398,14 @@ class Tracker:
         candidates = (coarse.T_c1_c0, prior, np.eye(4)) if coarse.ok else (prior, np.eye(4))
         best = tightest_explanation(candidates, points, pixels, self.K, tight_px)
         return self._tight_refit(best, points, pixels, tight_px)
+
+    @property
+    def _estimates_bending(self) -> bool:
+        """Whether this run solves each frame's rolling-shutter bending (`tracking.rolling_shutter_estimate`)."""
+        mode = self.fe.rolling_shutter_estimate
+        if self.fe.rolling_shutter_s > 0 or mode == "never":
+            return False
+        return mode == "always" or not self._map_only
 
     def _solve_bending(self, result: PoseResult | None, map_points: np.ndarray | None,
                        map_pixels: np.ndarray | None) -> tuple[PoseResult | None, np.ndarray | None]:

@@ -60,7 +60,7 @@ def test_the_bending_estimate_does_no_harm_on_a_global_shutter(box_room, room_fr
     """The ray-cast room has no rolling shutter: the bending solve (tracking.rolling_shutter_estimate) runs on the
     tracked frames, finds at most small bendings, and tracks as well as without it."""
     errors = {}
-    for estimate in (False, True):
+    for estimate in ("never", "measured"):  # the room's depth is a sensor's
         tracker, _, gt = run_tracker(box_room, room_frames, rolling_shutter_estimate=estimate)
         errors[estimate] = ate(gt, tracker.trajectory(), "se3").rmse_m
     assert tracker.bending_solves >= len(room_frames) // 2
@@ -69,14 +69,24 @@ def test_the_bending_estimate_does_no_harm_on_a_global_shutter(box_room, room_fr
     # shake over a 20 ms readout bends by 1-3e-3
     kept = [float(np.linalg.norm(b)) for b in tracker._recent_bending]
     assert not kept or np.median(kept) < 1.5e-3
-    assert errors[True] < 1.2 * errors[False] + 0.002
+    assert errors["measured"] < 1.2 * errors["never"] + 0.002
 
 
-def test_the_bending_estimate_and_a_readout_time_exclude_each_other():
+def test_the_bending_estimate_is_checked_against_a_readout_time_and_its_modes():
     from dy3dgs.errors import ConfigError
     from dy3dgs.tracking.config import TrackerConfig
 
     with pytest.raises(ConfigError, match="rolling_shutter_s"):
-        TrackerConfig.from_options(rolling_shutter_estimate=True, rolling_shutter_s=0.02)
+        TrackerConfig.from_options(rolling_shutter_estimate="always", rolling_shutter_s=0.02)
+    with pytest.raises(ConfigError, match="'measured'"):
+        TrackerConfig.from_options(rolling_shutter_estimate=True)
     with pytest.raises(ConfigError, match="rolling_shutter_prior_rad"):
         TrackerConfig.from_options(rolling_shutter_prior_rad=0.0)
+
+
+def test_a_monocular_run_leaves_the_bending_alone_by_default(box_room, room_frames):
+    frames = [(f.__class__(f.index, f.timestamp, f.rgb, None), m, T) for f, m, T in room_frames[:15]]
+    tracker, _, _ = run_tracker(box_room, frames, depth="map")
+    assert tracker.bending_solves == 0
+    tracker, _, _ = run_tracker(box_room, frames, depth="map", rolling_shutter_estimate="always")
+    assert tracker.bending_solves > 0
