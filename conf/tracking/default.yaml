@@ -63,12 +63,13 @@ rolling_shutter_s: 0.0      # the camera's top-to-bottom readout time (s; 0 = gl
                             # like its calibration. Off: 0.02 (the generator's readout) helps smooth scenes (box
                             # 1.01 -> 0.83 cm on the tuning seeds) but loses on walking and every handheld replay
                             # (results/rolling_shutter.md)
-rolling_shutter_estimate: measured # measured | always | never: solve each frame's bending (rotation over its
+rolling_shutter_estimate: sensor # sensor | always | never: solve each frame's bending (rotation over its
                             # readout) with its pose from the map tracks and unbend keyframe observations in BA
                             # with it; needs no readout time (a rolling_shutter_s above takes its place).
-                            # measured: with sensor or network depth only, where the tuning seeds gained on 7 of 8
+                            # sensor: with a depth sensor's depth only, where the tuning seeds gained on 7 of 8
                             # scenes (handheld box 0.55 -> 0.26 cm; walking 0.82 -> 0.92). Monocular it loses
-                            # 15-30 % where people walk and on the real M3DGR clip (results/rolling_shutter_notes.md)
+                            # 15-30 % where people walk and on the real M3DGR clip; with the depth network it
+                            # gains on the handheld paths and loses on the smooth ones (results/rolling_shutter_notes.md)
 rolling_shutter_prior_rad: 0.0001 # least width of the bending's zero-mean prior (rad); its width is the
                             # recent steps' median rotation
 seed: 0                     # RNG seed (point subsets), added to the run's seed (seed + repeat)

@@ -27,12 +27,12 @@ class FrontEndConfig:
     the map depth where the points cover less of the view than this, scaled to the points and only when it agrees
     with them (MAD of the log depth ratio); point_fill_levels: holes up to ~2**levels px from a map point are
     interpolated (0 = off); rolling_shutter_s: the camera's top-to-bottom readout time (s), 0 = global shutter
-    (`rolling_shutter.py`); rolling_shutter_estimate: 'measured' | 'always' | 'never', instead solve each frame's
+    (`rolling_shutter.py`); rolling_shutter_estimate: 'sensor' | 'always' | 'never', instead solve each frame's
     bending (the rotation over its readout) with its pose from the map tracks, and unbend keyframe observations in
-    bundle adjustment with it (`rolling_shutter.refine_pose_bending`; needs no readout time): 'measured' with
-    measured depth only (sensor or network), where it gains on nearly every scene; monocular, a bending the
-    keyframes share can bend the map instead (results/rolling_shutter_notes.md); a given `rolling_shutter_s`
-    takes its place; rolling_shutter_prior_rad: the least width
+    bundle adjustment with it (`rolling_shutter.refine_pose_bending`; needs no readout time): 'sensor' with a depth
+    sensor's depth only, where it gains on nearly every scene; monocular, a bending the keyframes share can bend
+    the map instead, and with the depth network it loses on the smooth paths (results/rolling_shutter_notes.md);
+    a given `rolling_shutter_s` takes its place; rolling_shutter_prior_rad: the least width
     of that solve's zero-mean prior on the bending (rad; its width is the recent steps' median rotation)."""
 
     process_width: int = 320
@@ -52,7 +52,7 @@ class FrontEndConfig:
     render_fill_tolerance: float = 0.05
     point_fill_levels: int = 4
     rolling_shutter_s: float = 0.0
-    rolling_shutter_estimate: str = "measured"
+    rolling_shutter_estimate: str = "sensor"
     rolling_shutter_prior_rad: float = 1e-4
 
 
@@ -154,9 +154,9 @@ class TrackerConfig:
             raise ConfigError(f"tracking.ego_guess={fe.ego_guess!r} must be 'ransac' or 'constant_velocity'")
         if fe.ego_tight_refit not in ("rgbd", "always", "never"):
             raise ConfigError(f"tracking.ego_tight_refit={fe.ego_tight_refit!r} must be 'rgbd', 'always' or 'never'")
-        if fe.rolling_shutter_estimate not in ("measured", "always", "never"):
-            raise ConfigError(f"tracking.rolling_shutter_estimate={fe.rolling_shutter_estimate!r} must be 'measured' "
-                              f"(with measured depth only), 'always' or 'never'")
+        if fe.rolling_shutter_estimate not in ("sensor", "always", "never"):
+            raise ConfigError(f"tracking.rolling_shutter_estimate={fe.rolling_shutter_estimate!r} must be 'sensor' "
+                              f"(with a depth sensor's depth only), 'always' or 'never'")
         if fe.rolling_shutter_estimate == "always" and fe.rolling_shutter_s > 0:
             raise ConfigError(f"tracking.rolling_shutter_estimate=always solves the bending itself: leave "
                               f"tracking.rolling_shutter_s={fe.rolling_shutter_s} at 0, or set the estimate to 'never'")

@@ -28,6 +28,7 @@ import numpy as np
 
 from dy3dgs.depth.base import DepthContext, DepthSource
 from dy3dgs.depth.map_depth import MapDepth, checked_render_fill, fill_holes_push_pull
+from dy3dgs.depth.sensor import SensorDepth
 from dy3dgs.flow.base import FlowEstimator
 from dy3dgs.geometry import invert, rotation_angle_deg, so3_log
 from dy3dgs.masks.base import MaskInputs, MaskStrategy
@@ -405,7 +406,7 @@ class Tracker:
         mode = self.fe.rolling_shutter_estimate
         if self.fe.rolling_shutter_s > 0 or mode == "never":
             return False
-        return mode == "always" or not self._map_only
+        return mode == "always" or isinstance(self.depth, SensorDepth)
 
     def _solve_bending(self, result: PoseResult | None, map_points: np.ndarray | None,
                        map_pixels: np.ndarray | None) -> tuple[PoseResult | None, np.ndarray | None]:

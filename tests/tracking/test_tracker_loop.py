@@ -60,7 +60,7 @@ def test_the_bending_estimate_does_no_harm_on_a_global_shutter(box_room, room_fr
     """The ray-cast room has no rolling shutter: the bending solve (tracking.rolling_shutter_estimate) runs on the
     tracked frames, finds at most small bendings, and tracks as well as without it."""
     errors = {}
-    for estimate in ("never", "measured"):  # the room's depth is a sensor's
+    for estimate in ("never", "sensor"):  # the room's depth is a sensor's
         tracker, _, gt = run_tracker(box_room, room_frames, rolling_shutter_estimate=estimate)
         errors[estimate] = ate(gt, tracker.trajectory(), "se3").rmse_m
     assert tracker.bending_solves >= len(room_frames) // 2
@@ -69,7 +69,7 @@ def test_the_bending_estimate_does_no_harm_on_a_global_shutter(box_room, room_fr
     # shake over a 20 ms readout bends by 1-3e-3
     kept = [float(np.linalg.norm(b)) for b in tracker._recent_bending]
     assert not kept or np.median(kept) < 1.5e-3
-    assert errors["measured"] < 1.2 * errors["never"] + 0.002
+    assert errors["sensor"] < 1.2 * errors["never"] + 0.002
 
 
 def test_the_bending_estimate_is_checked_against_a_readout_time_and_its_modes():
@@ -78,7 +78,7 @@ def test_the_bending_estimate_is_checked_against_a_readout_time_and_its_modes():
 
     with pytest.raises(ConfigError, match="rolling_shutter_s"):
         TrackerConfig.from_options(rolling_shutter_estimate="always", rolling_shutter_s=0.02)
-    with pytest.raises(ConfigError, match="'measured'"):
+    with pytest.raises(ConfigError, match="'sensor'"):
         TrackerConfig.from_options(rolling_shutter_estimate=True)
     with pytest.raises(ConfigError, match="rolling_shutter_prior_rad"):
         TrackerConfig.from_options(rolling_shutter_prior_rad=0.0)
