@@ -18,31 +18,31 @@ synthetic:
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0044, 0.0037, 0.0075], median: 0.0044, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0044, 0.0037, 0.0075], median: 0.0044, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
     - name: fused+single_pass+sensor
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: sensor}
       slow: true
-      ate_rmse_max_m: 0.017
-      measured: {seeds: [0.0043, 0.0056, 0.0055], median: 0.0055, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
+      ate_rmse_max_m: 0.007          # 0.017 before the rolling-shutter bending solve (median 0.0055 then)
+      measured: {seeds: [0.0024, 0.0052, 0.0034], median: 0.0034, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
     - name: fused+single_pass+map
       seq: synth_balloon
       variant: {mask: fused, pose: single_pass, depth: map}
       frames: 60
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0051, 0.0048, 0.0045], median: 0.0048, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0051, 0.0048, 0.0045], median: 0.0048, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
     - name: fused+iterative+map
       seq: synth_balloon
       variant: {mask: fused, pose: iterative, depth: map}
       frames: 60
       slow: true
       ate_rmse_max_m: 0.014
-      measured: {seeds: [0.0050, 0.0047, 0.0045], median: 0.0047, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0050, 0.0047, 0.0045], median: 0.0047, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
     - name: fused+single_pass+map
       seq: synth_static          # the control: masking must not hurt a static scene
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0041, 0.0039, 0.0073], median: 0.0041, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0041, 0.0039, 0.0073], median: 0.0041, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
   # median over the seeds of ATE(variant) / ATE(same variant with mask=none), on the same frames
   ratios:
     - name: fused-vs-none+map
@@ -55,7 +55,7 @@ synthetic:
         tracks these clips about as well as fused (balloon 60 frames: ratios 0.97, 1.01, 3.84 - seed 2 is worse
         WITH the mask; walking 40: 1.06, 0.99, 0.41; box 60: 0.88, 0.68, 0.89): re-set this gate (a longer or more
         dynamic clip) or make the mask pay again"
-      measured: {seeds: [1.0713, 1.0320, 0.7647], median: 1.0320, note: '2026-12-20, 2-core CPU, ego guess on map tracks with measured depth (tracking.ego_map_ransac_px_measured), python -m dy3dgs.eval.gates'}
+      measured: {seeds: [1.0713, 1.0320, 0.7647], median: 1.0320, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
 
 # real: `make test-slow`, only for sequences present under the data root. The ceiling of each sequence is
 # tolerance_factor x the paper's published keyframe ATE of `method` for it (conf/published/<table>.yaml), for the
@@ -89,16 +89,16 @@ tracker_scenes:
 # median of 3 repeats per seed), and frames tracked of 900. Not a `make test` gate (15 runs of 300 frames): the
 # synthetic gates above hold our side of it on short clips; these are the figures a tracker change is judged by.
 peers:
-  measured_on: '2026-12-18, 2-core CPU, ours at 8b74fff (mapping off: the same trajectory), DSO 7b0c99f + compat patch (repeats re-run 2026-12-18)'
+  measured_on: '2026-12-21, 2-core CPU, ours at 98d27f3 (mapping off: the same trajectory; configs b340a694 and f6f569da in results/peers.csv), DSO 7b0c99f + compat patch (repeats re-run 2026-12-18)'
   scenes:
-    synth_walking:              {ours_ate_cm: 1.04, ours_tracked: 900, dso_ate_cm: 2.97, dso_tracked: 219}
-    synth_balloon:              {ours_ate_cm: 1.28, ours_tracked: 900, dso_ate_cm: 4.77, dso_tracked: 306}
+    synth_walking:              {ours_ate_cm: 1.04, ours_tracked: 900, dso_ate_cm: 2.97, dso_tracked: 218}
+    synth_balloon:              {ours_ate_cm: 1.40, ours_tracked: 900, dso_ate_cm: 4.77, dso_tracked: 306}
     synth_box:                  {ours_ate_cm: 0.79, ours_tracked: 900, dso_ate_cm: 0.98, dso_tracked: 803}
     synth_static_camera_person: {ours_ate_cm: 0.96, ours_tracked: 900, dso_ate_cm: 1.31, dso_tracked: 867}
     synth_static:               {ours_ate_cm: 0.60, ours_tracked: 900, dso_ate_cm: 0.61, dso_tracked: 852}
     # the real handheld camera path (conf/experiment/peers_handheld.yaml, results/records/peers_handheld.jsonl)
-    synth_walking_handheld:     {ours_ate_cm: 1.62, ours_tracked: 899, dso_ate_cm: 1.63, dso_tracked: 882}
-    synth_balloon_handheld:     {ours_ate_cm: 1.00, ours_tracked: 900, dso_ate_cm: 1.77, dso_tracked: 698}
+    synth_walking_handheld:     {ours_ate_cm: 1.43, ours_tracked: 900, dso_ate_cm: 1.63, dso_tracked: 882}
+    synth_balloon_handheld:     {ours_ate_cm: 1.09, ours_tracked: 900, dso_ate_cm: 1.77, dso_tracked: 698}
     synth_box_handheld:         {ours_ate_cm: 1.26, ours_tracked: 900, dso_ate_cm: 1.08, dso_tracked: 823}
   # python -m dy3dgs.peers.side_by_side --pairs 3 seq=synth_box seq.seed=0 seq.frames=300 (quiet machine)
   tracking_fps_ratio_ours_over_dso: 0.67   # the peer table's: median tracking FPS 29.8 / DSO's 44.6 over 3 pairs (per pair 0.64-0.69; wall 0.61-0.65)
