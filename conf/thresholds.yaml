@@ -89,7 +89,7 @@ tracker_scenes:
 # median of 3 repeats per seed), and frames tracked of 900. Not a `make test` gate (15 runs of 300 frames): the
 # synthetic gates above hold our side of it on short clips; these are the figures a tracker change is judged by.
 peers:
-  measured_on: '2026-12-21, 2-core CPU, ours at 98d27f3 (mapping off: the same trajectory; configs b340a694 and f6f569da in results/peers.csv), DSO 7b0c99f + compat patch (repeats re-run 2026-12-18)'
+  measured_on: '2026-12-21, 2-core CPU, ours at 98d27f3 and 3e4c08b (mapping off: the same trajectory; configs b340a694 and f6f569da in results/peers.csv), DSO 7b0c99f + compat patch (repeats re-run 2026-12-18)'
   scenes:
     synth_walking:              {ours_ate_cm: 1.04, ours_tracked: 900, dso_ate_cm: 2.97, dso_tracked: 218}
     synth_balloon:              {ours_ate_cm: 1.40, ours_tracked: 900, dso_ate_cm: 4.77, dso_tracked: 306}
