@@ -142,6 +142,22 @@ def refine_pose_tight(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: 
     return best
 
 
+def pose_jacobian_rows(Y: np.ndarray, fx: float, fy: float) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) camera points (z > 0) -> ((n, 6) d u / d delta, (n, 6) d v / d delta) of their pixels under a left
+    pose perturbation T <- exp(delta) T, delta = (rho, omega): d(u,v)/dY @ dY/d(delta) with dY/d(rho) = I,
+    dY/d(omega) = -[Y]x. One row block per image axis: two (6, n) @ (n, 6) products build the normal equations,
+    ~0.6x the time of one (n, 2, 6) einsum (n = 900)."""
+    inv_z = 1.0 / Y[:, 2]
+    xz, yz = Y[:, 0] * inv_z, Y[:, 1] * inv_z
+    Ju = np.empty((len(inv_z), 6))
+    Jv = np.empty((len(inv_z), 6))
+    Ju[:, 0], Ju[:, 1], Ju[:, 2] = fx * inv_z, 0.0, -fx * xz * inv_z
+    Ju[:, 3], Ju[:, 4], Ju[:, 5] = -fx * xz * yz, fx * (1 + xz * xz), -fx * yz
+    Jv[:, 0], Jv[:, 1], Jv[:, 2] = 0.0, fy * inv_z, -fy * yz * inv_z
+    Jv[:, 3], Jv[:, 4], Jv[:, 5] = -fy * (1 + yz * yz), fy * xz * yz, fy * xz
+    return Ju, Jv
+
+
 def refine_pose_huber(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: np.ndarray,
                       huber_px: float, iterations: int = 6) -> np.ndarray:
     """Gauss-Newton on the reprojection error with Huber weights (iteratively reweighted least squares).
@@ -156,17 +172,7 @@ def refine_pose_huber(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: 
         if front.sum() < 6:
             break
         r = (uv - pixels)[front]
-        Yf = Y[front]
-        inv_z = 1.0 / Yf[:, 2]
-        xz, yz = Yf[:, 0] * inv_z, Yf[:, 1] * inv_z
-        # d(u,v)/dY @ dY/d(delta) with dY/d(rho) = I, dY/d(omega) = -[Y]x, one (n, 6) row block per image axis:
-        # two (6, n) @ (n, 6) products build H: the whole solve takes ~0.6x the time of one (n, 2, 6) einsum (n = 900)
-        Ju = np.empty((len(inv_z), 6))
-        Jv = np.empty((len(inv_z), 6))
-        Ju[:, 0], Ju[:, 1], Ju[:, 2] = fx * inv_z, 0.0, -fx * xz * inv_z
-        Ju[:, 3], Ju[:, 4], Ju[:, 5] = -fx * xz * yz, fx * (1 + xz * xz), -fx * yz
-        Jv[:, 0], Jv[:, 1], Jv[:, 2] = 0.0, fy * inv_z, -fy * yz * inv_z
-        Jv[:, 3], Jv[:, 4], Jv[:, 5] = -fy * (1 + yz * yz), fy * xz * yz, fy * xz
+        Ju, Jv = pose_jacobian_rows(Y[front], fx, fy)
         norm = np.sqrt(r[:, 0] ** 2 + r[:, 1] ** 2)
         weight = np.where(norm <= huber_px, 1.0, huber_px / np.maximum(norm, 1e-12))[:, None]
         Juw, Jvw = Ju * weight, Jv * weight

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dy3dgs.geometry import se3_exp, so3_log
+from dy3dgs.tracking.pose_base import pose_jacobian_rows
 
 
 def correct_rolling_shutter(uv: np.ndarray, K: np.ndarray, height: int, R_c1_c0: np.ndarray, readout_s: float,
@@ -38,16 +39,8 @@ def correct_rolling_shutter(uv: np.ndarray, K: np.ndarray, height: int, R_c1_c0:
     w_per_frame = so3_log(R_c1_c0)  # rotation vector over one frame (rad)
     if not np.isfinite(w_per_frame).all() or float(np.linalg.norm(w_per_frame)) < 1e-12:
         return uv.copy()
-    # fraction of a frame interval between the frame's instant and each row's readout
-    fraction = (uv[:, 1] / max(height - 1, 1) - 0.5) * (readout_s / frame_dt_s)
-    K_inv = np.linalg.inv(K)
-    rays = np.concatenate([uv, np.ones((len(uv), 1))], axis=1) @ K_inv.T
-    # X_row = R_f X_mid with R_f = exp(f w): the mid-row camera sees R_f^T X_row. For the small angles involved
-    # R_f^T x ~ x - f (w x x), one cross product per point instead of one matrix exponential
-    corrected = rays - fraction[:, None] * np.cross(w_per_frame[None, :], rays)
-    z = np.where(np.abs(corrected[:, 2]) < 1e-12, 1e-12, corrected[:, 2])
-    pix = (corrected / z[:, None]) @ K.T
-    return pix[:, :2]
+    # at constant velocity the readout turns the points by its share of the frame interval's rotation
+    return unbend(uv, K, height, w_per_frame, readout_s / frame_dt_s)
 
 
 def row_fraction(v: np.ndarray, height: int) -> np.ndarray:
@@ -55,18 +48,20 @@ def row_fraction(v: np.ndarray, height: int) -> np.ndarray:
     return np.asarray(v, dtype=np.float64) / max(height - 1, 1) - 0.5
 
 
-def unbend(uv: np.ndarray, K: np.ndarray, height: int, bending: np.ndarray) -> np.ndarray:
+def unbend(uv: np.ndarray, K: np.ndarray, height: int, bending: np.ndarray, share: float = 1.0) -> np.ndarray:
     """(n, 2) pixel positions seen by a rolling shutter -> (n, 2) positions at the middle row's instant, float64.
 
     bending: (3,) rotation vector (rad) the scene's points turn by in camera coordinates over the whole readout,
-    top row to bottom row (`refine_pose_bending` estimates it; `correct_rolling_shutter` derives it from a rate and
-    a readout time). First order, rotation only, like `correct_rolling_shutter`."""
+    top row to bottom row, times `share` (`refine_pose_bending` estimates it, share 1; `correct_rolling_shutter`
+    passes a frame interval's rotation and the readout's share of that interval). First order, rotation only."""
     uv = np.asarray(uv, dtype=np.float64)
     bending = np.asarray(bending, dtype=np.float64)
     if len(uv) == 0 or not np.isfinite(bending).all() or float(np.abs(bending).max()) < 1e-12:
         return uv.copy()
-    fraction = row_fraction(uv[:, 1], height)
+    fraction = row_fraction(uv[:, 1], height) * share
     rays = np.concatenate([uv, np.ones((len(uv), 1))], axis=1) @ np.linalg.inv(K).T
+    # X_row = R_f X_mid with R_f = exp(f b): the mid-row camera sees R_f^T X_row. For the small angles involved
+    # R_f^T x ~ x - f (b x x), one cross product per point instead of one matrix exponential
     corrected = rays - fraction[:, None] * np.cross(bending[None, :], rays)
     z = np.where(np.abs(corrected[:, 2]) < 1e-12, 1e-12, corrected[:, 2])
     return ((corrected / z[:, None]) @ K.T)[:, :2]
@@ -92,7 +87,7 @@ def refine_pose_bending(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K
 
     Model: the point Y = T X is seen at row v through the camera turned by s(v) b (s = `row_fraction`), so its
     pixel is pi(Y + s(v) b x Y). Nine unknowns by Gauss-Newton with Huber weights at `huber_px` (left pose
-    perturbation, as `pose_base.refine_pose_huber`; from a converged global-shutter pose one step nearly
+    perturbation and Jacobian as `pose_base.refine_pose_huber`; from a converged global-shutter pose one step nearly
     suffices), and a zero-mean Gaussian prior on b of `prior_sigma_rad`, weighed against the residuals' own
     variance. Why from the frame itself: the rate a hand turns at changes within a frame interval, so the step
     before the frame (the motion prior) mispredicts it by as much as it is (results/rolling_shutter_notes.md);
@@ -120,16 +115,11 @@ def refine_pose_bending(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K
         inv_z = 1.0 / Zf[:, 2]
         xz, yz = Zf[:, 0] * inv_z, Zf[:, 1] * inv_z
         r = np.stack([fx * xz + K[0, 2], fy * yz + K[1, 2]], axis=1) - pixels[front]
-        # projection Jacobian at Z; dZ/d(rho) = I, dZ/d(omega) = -[Z]x (the bending's own factor I + s[b]x is
-        # left out: b is a thousandth of a radian); dZ/db = -s [Y]x, s times the rotation's columns
-        Ju = np.empty((len(inv_z), 9))
-        Jv = np.empty((len(inv_z), 9))
-        Ju[:, 0], Ju[:, 1], Ju[:, 2] = fx * inv_z, 0.0, -fx * xz * inv_z
-        Ju[:, 3], Ju[:, 4], Ju[:, 5] = -fx * xz * yz, fx * (1 + xz * xz), -fx * yz
-        Jv[:, 0], Jv[:, 1], Jv[:, 2] = 0.0, fy * inv_z, -fy * yz * inv_z
-        Jv[:, 3], Jv[:, 4], Jv[:, 5] = -fy * (1 + yz * yz), fy * xz * yz, fy * xz
-        Ju[:, 6:] = sf[:, None] * Ju[:, 3:6]
-        Jv[:, 6:] = sf[:, None] * Jv[:, 3:6]
+        # the pose's Jacobian at Z (the bending's own factor I + s[b]x is left out: b is a thousandth of a radian);
+        # dZ/db = -s [Y]x, s times the rotation's columns
+        Ju, Jv = pose_jacobian_rows(Zf, fx, fy)
+        Ju = np.concatenate([Ju, sf[:, None] * Ju[:, 3:6]], axis=1)
+        Jv = np.concatenate([Jv, sf[:, None] * Jv[:, 3:6]], axis=1)
         norm = np.sqrt(r[:, 0] ** 2 + r[:, 1] ** 2)
         weight = np.where(norm <= huber_px, 1.0, huber_px / np.maximum(norm, 1e-12))[:, None]
         Juw, Jvw = Ju * weight, Jv * weight
