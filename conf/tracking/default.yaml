@@ -72,6 +72,9 @@ rolling_shutter_estimate: sensor # sensor | always | never: solve each frame's b
                             # gains on the handheld paths and loses on the smooth ones (results/rolling_shutter_notes.md)
 rolling_shutter_prior_rad: 0.0001 # least width of the bending's zero-mean prior (rad); its width is the
                             # recent steps' median rotation
+mask_colour_band_px: 3      # the dynamic mask carried into a frame has its boundary band (this many px either side)
+                            # re-labelled by the frame's colours (masks/colour_refine.py; 0 = off) ...
+mask_colour_iterations: 2   # ... this many times
 seed: 0                     # RNG seed (point subsets), added to the run's seed (seed + repeat)
 track_refinement:           # re-measure the flow-chained tracks against the latest keyframe (pyramidal LK)
   enabled: true

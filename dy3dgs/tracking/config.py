@@ -33,7 +33,10 @@ class FrontEndConfig:
     sensor's depth only, where it gains on nearly every scene; monocular, a bending the keyframes share can bend
     the map instead, and with the depth network it loses on the smooth paths (results/rolling_shutter_notes.md);
     a given `rolling_shutter_s` takes its place; rolling_shutter_prior_rad: the least width
-    of that solve's zero-mean prior on the bending (rad; its width is the recent steps' median rotation)."""
+    of that solve's zero-mean prior on the bending (rad; its width is the recent steps' median rotation);
+    mask_colour_band_px, mask_colour_iterations: the dynamic mask carried into each frame has the pixels within
+    this many processing px of its boundary re-labelled by the frame's colours, this many times
+    (`masks/colour_refine.py`; 0 = off)."""
 
     process_width: int = 320
     process_height: int | None = 240
@@ -54,6 +57,8 @@ class FrontEndConfig:
     rolling_shutter_s: float = 0.0
     rolling_shutter_estimate: str = "sensor"
     rolling_shutter_prior_rad: float = 1e-4
+    mask_colour_band_px: int = 3
+    mask_colour_iterations: int = 2
 
 
 @dataclass

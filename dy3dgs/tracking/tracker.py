@@ -32,6 +32,7 @@ from dy3dgs.depth.sensor import SensorDepth
 from dy3dgs.flow.base import FlowEstimator
 from dy3dgs.geometry import invert, rotation_angle_deg, so3_log
 from dy3dgs.masks.base import MaskInputs, MaskStrategy
+from dy3dgs.masks.colour_refine import refine_by_colour
 from dy3dgs.masks.residuals import fast_ego_flow
 from dy3dgs.tracking.config import TrackerConfig
 from dy3dgs.tracking.initialisation import MonocularInitialiser
@@ -246,7 +247,7 @@ class Tracker:
             self._velocity = velocity
             T_wc = self.map.kf_poses[frame.index].copy()
             depth = self._frame_depth(small, T_wc)
-        warped = warp_mask_forward(result.mask, flow)
+        warped = self._carried_mask(result.mask, flow, small.rgb)
         self._prev = _Previous(frame.index, small.rgb, depth, T_wc, warped,
                                probability=self._carry_probability(result, flow),
                                unsafe=self._carry_unsafe(result, flow, warped))
@@ -352,7 +353,7 @@ class Tracker:
             else:
                 self.map.record_frame(frame.timestamp, T_wc, anchor)
             depth = depth1 if not self._map_only else self._frame_depth(small, T_wc)
-        warped = warp_mask_forward(dynamic, flow)
+        warped = self._carried_mask(dynamic, flow, small.rgb)
         # a lost frame's P(dynamic) was judged against a pose that failed, and a restarted map judges afresh:
         # neither is a prior worth carrying
         restarted = lost or self.reinitialisations > reinitialisations_before
@@ -566,13 +567,20 @@ class Tracker:
             return None
         return warp_map_forward(result.probability, flow)
 
+    def _carried_mask(self, mask: np.ndarray, flow: np.ndarray, rgb1: np.ndarray) -> np.ndarray:
+        """Frame t-1's HxW dynamic mask carried along the flow into frame t, its boundary then snapped to frame
+        t's HxWx3 colours `rgb1` (`colour_refine.refine_by_colour`, when `mask_colour_band_px` > 0)."""
+        warped = warp_mask_forward(mask, flow)
+        return refine_by_colour(warped, rgb1, self.fe.mask_colour_band_px, self.fe.mask_colour_iterations)
+
     @staticmethod
     def _carry_unsafe(result, flow: np.ndarray, warped_mask: np.ndarray) -> np.ndarray:
         """The strategy's pose exclusion (with its mask, in case a strategy's is not a superset) carried along the
-        flow into frame t; the already carried mask itself when the strategy gives none."""
+        flow into frame t, with the carried mask `warped_mask` (what its colour refinement added to the mask is
+        no safer); the carried mask itself when the strategy gives none."""
         if result.pose_exclude is None:
             return warped_mask
-        return warp_mask_forward(result.pose_exclude | result.mask, flow)
+        return warp_mask_forward(result.pose_exclude | result.mask, flow) | warped_mask
 
     @staticmethod
     def _dilate(mask: np.ndarray, px: int) -> np.ndarray:

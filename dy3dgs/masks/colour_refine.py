@@ -1,0 +1,71 @@
+"""Snapping a dynamic mask's boundary to the frame's colours (a band-limited two-class colour model).
+
+Every mask strategy outlines movers from the dense flow, and a dense flow is smooth across an object's edge: the
+mask comes out a few pixels too wide where the mover's motion bleeds onto the background (a halo) and too narrow
+on thin parts the flow smoothed away (limbs). The frame's colours know where the edge is. Here the pixels within
+`band_px` of the mask's boundary, on either side, are re-labelled by a colour model of two classes:
+
+- the mover's colours: a histogram of the mask's interior (the mask eroded by `band_px`, which the halo does not
+  reach; the whole mask when its interior is too small);
+- the background's colours: a histogram of a ring outside the band (between `band_px` and `3 band_px` beyond
+  the mask), the background next to the movers rather than the whole frame's;
+
+and a band pixel is dynamic where its colour is likelier under the first (likelihood ratio above 1; both
+histograms Laplace-smoothed). Pixels deeper inside or farther out than the band are left as they are, so the
+refinement moves a boundary by at most `band_px` per iteration: where mover and background share colours (real
+clothes against a real wall) it can be wrong only within that band. `iterations` repeats the step from the new
+boundary (a halo wider than the band needs two).
+
+Measured on the generator's tuning seeds (`results/mask_colour_refine.md`).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+MIN_SAMPLE_PX = 30  # fewer pixels make no histogram worth trusting: the mask is left as it is
+
+
+def _disc(radius: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+
+
+def colour_codes(rgb: np.ndarray, bins: int) -> np.ndarray:
+    """HxWx3 uint8 -> HxW int32 index of each pixel's colour in a bins^3 RGB histogram (bins a power of 2)."""
+    shift = 8 - int(np.log2(bins))
+    r, g, b = (rgb[..., c].astype(np.int32) >> shift for c in range(3))
+    return (r * bins + g) * bins + b
+
+
+def refine_by_colour(mask: np.ndarray, rgb: np.ndarray, band_px: int, iterations: int = 1,
+                     bins: int = 8) -> np.ndarray:
+    """HxW bool dynamic mask, the HxWx3 uint8 frame it outlines -> the mask with the pixels within `band_px` of
+    its boundary re-labelled by colour (module docstring); unchanged when `band_px` is 0, the mask is empty, or
+    either class has fewer than MIN_SAMPLE_PX pixels to learn from."""
+    if band_px <= 0 or iterations <= 0 or not mask.any():
+        return mask
+    if bins < 2 or bins > 256 or bins & (bins - 1):
+        raise ValueError(f"bins={bins} must be a power of 2 in [2, 256]")
+    codes = colour_codes(rgb, bins)
+    for _ in range(iterations):
+        mask = _refine_once(mask, codes, band_px, bins ** 3)
+    return mask
+
+
+def _refine_once(mask: np.ndarray, codes: np.ndarray, band_px: int, n_colours: int) -> np.ndarray:
+    m8 = mask.astype(np.uint8)
+    inner = cv2.erode(m8, _disc(band_px)).astype(bool)
+    outer = cv2.dilate(m8, _disc(band_px)).astype(bool)
+    ring = cv2.dilate(m8, _disc(3 * band_px)).astype(bool) & ~outer
+    mover = inner if inner.sum() >= MIN_SAMPLE_PX else mask
+    if mover.sum() < MIN_SAMPLE_PX or ring.sum() < MIN_SAMPLE_PX:
+        return mask
+    p_mover = np.bincount(codes[mover], minlength=n_colours) + 0.5
+    p_background = np.bincount(codes[ring], minlength=n_colours) + 0.5
+    likelier = (p_mover / p_mover.sum()) > (p_background / p_background.sum())
+    band = outer & ~inner
+    refined = mask.copy()
+    refined[band] = likelier[codes[band]]
+    # an opening drops the single stray pixels of a mover's colour the band leaves in the background
+    return cv2.morphologyEx(refined.astype(np.uint8), cv2.MORPH_OPEN, _disc(1)).astype(bool)
