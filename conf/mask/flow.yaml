@@ -6,3 +6,6 @@ relative: 0.05        # extra threshold per pixel of observed flow magnitude (fr
 open_px: 3            # opening kernel (px): removes speckle
 close_px: 7           # closing kernel (px): fills small holes
 min_area_frac: 0.002  # blobs smaller than this fraction of the image are dropped
+model_selection: inliers  # before any pose: homography vs fundamental matrix by inlier count (inliers) or GRIC (gric;
+                      # finds movers a near-still camera's fundamental matrix explains, but the start did worse with
+                      # it on the tuning seeds: results/mask_colour_refine.md)

@@ -14,7 +14,7 @@ import numpy as np
 
 from dy3dgs.errors import ConfigError
 from dy3dgs.masks.base import MaskInputs, MaskResult, MaskStrategy, clean_mask, robust_scale
-from dy3dgs.masks.residuals import motion_residual
+from dy3dgs.masks.residuals import MODEL_SELECTIONS, motion_residual
 from dy3dgs.registry import register
 
 
@@ -55,21 +55,28 @@ class FlowMask(MaskStrategy):
     floor_px: the smallest threshold in pixels (at the processing resolution), whatever the noise estimate;
     relative: extra threshold per pixel of observed flow magnitude (fraction);
     open_px, close_px: morphological opening / closing kernel sizes in pixels (0 = off);
-    min_area_frac: connected blobs smaller than this fraction of the image are dropped.
+    min_area_frac: connected blobs smaller than this fraction of the image are dropped;
+    model_selection: 'inliers' | 'gric', how the model-free residual (before any pose) chooses between a
+    homography and a fundamental matrix (`residuals.model_free_residual`).
     """
 
     def __init__(self, k_sigma: float = 3.0, floor_px: float = 1.0, relative: float = 0.05, open_px: int = 3,
-                 close_px: int = 7, min_area_frac: float = 0.002) -> None:
+                 close_px: int = 7, min_area_frac: float = 0.002, model_selection: str = "inliers") -> None:
         if k_sigma <= 0 or floor_px <= 0:
             raise ConfigError(f"mask.k_sigma={k_sigma} and mask.floor_px={floor_px} must both be > 0")
         if relative < 0 or not 0 <= min_area_frac < 1:
             raise ConfigError(f"mask.relative={relative} must be >= 0 and mask.min_area_frac={min_area_frac} in [0, 1)")
         self.k_sigma, self.floor_px, self.relative = k_sigma, floor_px, relative
         self.open_px, self.close_px, self.min_area_frac = open_px, close_px, min_area_frac
+        if model_selection not in MODEL_SELECTIONS:
+            raise ConfigError(f"mask.model_selection={model_selection!r} must be one of {MODEL_SELECTIONS} "
+                              "(conf/mask/flow.yaml)")
+        self.model_selection = model_selection
 
     def residual_and_threshold(self, inputs: MaskInputs) -> tuple[np.ndarray, np.ndarray] | None:
         """(HxW residual px, HxW threshold px) or None when no residual can be formed."""
-        residual = motion_residual(inputs.flow, inputs.ego_flow, inputs.ego_valid, inputs.K, inputs.T_c1_c0)
+        residual = motion_residual(inputs.flow, inputs.ego_flow, inputs.ego_valid, inputs.K, inputs.T_c1_c0,
+                                   self.model_selection)
         if residual is None:
             return None
         threshold = residual_threshold(residual, inputs.flow, self.k_sigma, self.floor_px, self.relative,

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from dy3dgs.geometry import ego_flow, se3_exp
 from dy3dgs.masks.base import clean_mask, robust_scale
-from dy3dgs.masks.residuals import (depth_consistency, epipolar_residual, fast_ego_flow, model_free_residual,
+from dy3dgs.masks.residuals import (depth_consistency, epipolar_residual, fast_ego_flow, gric, model_free_residual,
                                     motion_residual)
 
 K = np.array([[270.0, 0, 159.5], [0, 270.0, 119.5], [0, 0, 1.0]])
@@ -43,12 +44,54 @@ def test_motion_residual_without_depth_uses_the_epipolar_bound():
     assert np.isfinite(r).all() and r.max() < 1e-3
 
 
-def test_model_free_residual_flags_a_patch_that_moves_differently():
+@pytest.mark.parametrize("selection", ["inliers", "gric"])
+def test_model_free_residual_flags_a_patch_that_moves_differently(selection):
     flow, _ = ego_flow(scene_depth(), K, T)
     flow[60:120, 200:260] += np.array([5.0, -3.0], np.float32)
-    r = model_free_residual(flow)
+    r = model_free_residual(flow, selection=selection)
     # Sampson distance sees only the part of the motion across the epipolar lines
     assert np.median(r[60:120, 200:260]) > 1.0 > 0.3 > np.median(r[150:, :150])
+
+
+def test_an_unknown_model_selection_is_refused():
+    from dy3dgs.errors import ConfigError
+    from dy3dgs.masks.flow_mask import FlowMask
+
+    with pytest.raises(ValueError, match="model selection"):
+        model_free_residual(np.zeros((40, 40, 2), np.float32), selection="ransac")
+    with pytest.raises(ConfigError, match="model_selection"):
+        FlowMask(model_selection="ransac")
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_nearly_still_camera_does_not_let_the_fundamental_matrix_explain_a_mover(seed):
+    """A camera that barely moves (0.2-0.5 px of background flow, some parallax) and a patch of a fifth of the
+    view moving 2.5 px: counting inliers at 1 px chose the fundamental matrix, which bent its epipolar lines
+    through the patch (residual there 0.005-0.1 px); GRIC picks the homography, and the patch stands out."""
+    rng = np.random.default_rng(seed)
+    small = se3_exp(np.array([0.002, 0.001, 0.0, 0.0005, -0.0008, 0.0002]) * (1.0 + rng.random()))
+    flow, _ = ego_flow(scene_depth(), K, small)
+    assert np.median(np.linalg.norm(flow, axis=2)) < 0.6
+    direction = rng.normal(size=2)
+    flow[40:160, 170:300] += (2.5 * direction / np.linalg.norm(direction)).astype(np.float32)
+    counted = model_free_residual(flow, selection="inliers")
+    assert np.median(counted[40:160, 170:300]) < 0.5  # the default rule's blind spot
+    r = model_free_residual(flow, selection="gric")
+    assert np.median(r[40:160, 170:300]) > 1.5
+    assert np.median(r[150:, :150]) < 0.3
+
+
+def test_gric_prefers_the_simpler_model_unless_the_errors_pay_for_the_complex_one():
+    n = 500
+    exact = np.full(n, 0.1)
+    # both fit to the noise: the homography (dimension 2) wins
+    assert gric(exact, 0.5, 2, 8) < gric(exact, 0.5, 3, 7)
+    # an outlier costs the homography at most 4 noise variances, the fundamental matrix's extra dimension
+    # log(4) per point: it wins once the homography misses more than about a third of the points (parallax)
+    for missed, fundamental_wins in [(0.25, False), (0.5, True)]:
+        parallax = exact.copy()
+        parallax[: int(missed * n)] = 3.0
+        assert (gric(parallax, 0.5, 2, 8) > gric(exact, 0.5, 3, 7)) == fundamental_wins
 
 
 def test_depth_consistency_flags_a_patch_that_moved_in_depth():
