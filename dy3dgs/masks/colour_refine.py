@@ -7,7 +7,7 @@ on thin parts the flow smoothed away (limbs). The frame's colours know where the
 
 - the mover's colours: a histogram of the mask's interior (the mask eroded by `band_px`, which the halo does not
   reach; the whole mask when its interior is too small);
-- the background's colours: a histogram of a ring outside the band (between `band_px` and `3 band_px` beyond
+- the background's colours: a histogram of a ring outside the band (from `band_px` to about `3 band_px` beyond
   the mask), the background next to the movers rather than the whole frame's;
 
 and a band pixel is dynamic where its colour is likelier under the first (likelihood ratio above 1; both
@@ -34,8 +34,9 @@ def _disc(radius: int) -> np.ndarray:
 def colour_codes(rgb: np.ndarray, bins: int) -> np.ndarray:
     """HxWx3 uint8 -> HxW int32 index of each pixel's colour in a bins^3 RGB histogram (bins a power of 2)."""
     shift = 8 - int(np.log2(bins))
-    r, g, b = (rgb[..., c].astype(np.int32) >> shift for c in range(3))
-    return (r * bins + g) * bins + b
+    bits = int(np.log2(bins))
+    r, g, b = ((rgb[..., c] >> shift).astype(np.int32) for c in range(3))
+    return (r << (2 * bits)) | (g << bits) | b
 
 
 def refine_by_colour(mask: np.ndarray, rgb: np.ndarray, band_px: int, iterations: int = 1,
@@ -47,17 +48,27 @@ def refine_by_colour(mask: np.ndarray, rgb: np.ndarray, band_px: int, iterations
         return mask
     if bins < 2 or bins > 256 or bins & (bins - 1):
         raise ValueError(f"bins={bins} must be a power of 2 in [2, 256]")
-    codes = colour_codes(rgb, bins)
+    # everything happens within the ring's reach of the mask: work on that crop of the frame only
+    reach = 3 * band_px * iterations + 2
+    rows, cols = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
+    top, bottom = max(rows[0] - reach, 0), min(rows[-1] + reach + 1, mask.shape[0])
+    left, right = max(cols[0] - reach, 0), min(cols[-1] + reach + 1, mask.shape[1])
+    crop = (slice(top, bottom), slice(left, right))
+    codes = colour_codes(rgb[crop], bins)
+    refined = mask[crop]
     for _ in range(iterations):
-        mask = _refine_once(mask, codes, band_px, bins ** 3)
-    return mask
+        refined = _refine_once(refined, codes, band_px, bins ** 3)
+    out = mask.copy()
+    out[crop] = refined
+    return out
 
 
 def _refine_once(mask: np.ndarray, codes: np.ndarray, band_px: int, n_colours: int) -> np.ndarray:
     m8 = mask.astype(np.uint8)
     inner = cv2.erode(m8, _disc(band_px)).astype(bool)
     outer = cv2.dilate(m8, _disc(band_px)).astype(bool)
-    ring = cv2.dilate(m8, _disc(3 * band_px)).astype(bool) & ~outer
+    # the background sample: a square ring 2 bands wide around the band (a square kernel dilates in O(1) per pixel)
+    ring = cv2.dilate(outer.astype(np.uint8), np.ones((4 * band_px + 1, 4 * band_px + 1), np.uint8)).astype(bool) & ~outer
     mover = inner if inner.sum() >= MIN_SAMPLE_PX else mask
     if mover.sum() < MIN_SAMPLE_PX or ring.sum() < MIN_SAMPLE_PX:
         return mask
