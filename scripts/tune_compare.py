@@ -1,10 +1,11 @@
 """Compare tuning sets written by scripts/tune_seeds.sh: ATE RMSE (cm) per run and the mean per scene.
 
-    python scripts/tune_compare.py base other [...] [--dir tuning] [--sim3]   (markdown on stdout)
+    python scripts/tune_compare.py base other [...] [--dir tuning] [--sim3 | --mask]   (markdown on stdout)
 
 By default the ATE each run printed (Sim(3) for monocular runs, SE(3) for RGB-D ones); --sim3 reads every run's
 Sim(3)-aligned ATE from its metrics.json instead (`ate_rmse_sim3_m`), the figure that compares RGB-D with
-monocular runs.
+monocular runs; --mask the dynamic mask's IoU, precision and recall there (`mask_iou`, ...; per scene, the mean
+over its runs).
 """
 
 from __future__ import annotations
@@ -33,12 +34,46 @@ def load(folder: Path, sim3: bool = False) -> dict[str, float]:
     return runs
 
 
+MASK_SCORES = ("mask_iou", "mask_precision", "mask_recall")
+
+
+def load_mask_scores(folder: Path) -> dict[str, tuple[float, float, float]]:
+    """run tag -> (IoU, precision, recall) of its metrics.json (NaN where the run has none)."""
+    runs = {}
+    for path in sorted(folder.glob("*.txt")):
+        metrics = folder / "runs" / path.stem / "metrics.json"
+        values = json.loads(metrics.read_text()) if metrics.exists() else {}
+        runs[path.stem] = tuple(float("nan") if values.get(k) is None else float(values[k]) for k in MASK_SCORES)
+    return runs
+
+
+def print_mask_scores(names: list[str], folder: Path) -> None:
+    sets = [load_mask_scores(folder / name) for name in names]
+    scenes: dict[str, list[list[tuple]]] = defaultdict(lambda: [[] for _ in sets])
+    for tag in sorted(set().union(*sets)):
+        for i, s in enumerate(sets):
+            if tag in s:
+                scenes[tag.rsplit("_", 1)[0]][i].append(s[tag])
+    print("| scene: mask IoU (precision, recall) | " + " | ".join(names) + " |")
+    print("|---" * (len(names) + 1) + "|")
+    for scene, columns in sorted(scenes.items()):
+        cells = []
+        for c in columns:
+            mean = [sum(v[j] for v in c) / len(c) if c else float("nan") for j in range(3)]
+            cells.append(f"{mean[0]:.3f} ({mean[1]:.2f}, {mean[2]:.2f})")
+        print(f"| {scene} | " + " | ".join(cells) + " |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="+")
     parser.add_argument("--dir", default=str(Path(__file__).resolve().parents[1] / "tuning"))
     parser.add_argument("--sim3", action="store_true", help="every run's Sim(3)-aligned ATE (RGB-D against monocular)")
+    parser.add_argument("--mask", action="store_true", help="the dynamic mask's IoU, precision and recall per scene")
     args = parser.parse_args()
+    if args.mask:
+        print_mask_scores(args.names, Path(args.dir))
+        return
     sets = [load(Path(args.dir) / name, args.sim3) for name in args.names]
     tags = sorted(set().union(*sets))
     print("| run | " + " | ".join(args.names) + " |")
