@@ -89,16 +89,16 @@ tracker_scenes:
 # median of 3 repeats per seed), and frames tracked of 900. Not a `make test` gate (15 runs of 300 frames): the
 # synthetic gates above hold our side of it on short clips; these are the figures a tracker change is judged by.
 peers:
-  measured_on: '2026-12-21, 2-core CPU, ours at 98d27f3 and 3e4c08b (mapping off: the same trajectory; configs b340a694 and f6f569da in results/peers.csv), DSO 7b0c99f + compat patch (repeats re-run 2026-12-18)'
+  measured_on: '2026-12-21, 2-core CPU, ours at 06fedfd with the colour-refined mask (mapping off: the same trajectory; configs 83d13059 and 758f32a4 in results/peers.csv), DSO 7b0c99f + compat patch (repeats re-run 2026-12-18)'
   scenes:
-    synth_walking:              {ours_ate_cm: 1.04, ours_tracked: 900, dso_ate_cm: 2.97, dso_tracked: 218}
-    synth_balloon:              {ours_ate_cm: 1.40, ours_tracked: 900, dso_ate_cm: 4.77, dso_tracked: 306}
-    synth_box:                  {ours_ate_cm: 0.79, ours_tracked: 900, dso_ate_cm: 0.98, dso_tracked: 803}
-    synth_static_camera_person: {ours_ate_cm: 0.96, ours_tracked: 900, dso_ate_cm: 1.31, dso_tracked: 867}
+    synth_walking:              {ours_ate_cm: 1.07, ours_tracked: 900, dso_ate_cm: 2.97, dso_tracked: 218}
+    synth_balloon:              {ours_ate_cm: 1.39, ours_tracked: 900, dso_ate_cm: 4.77, dso_tracked: 306}
+    synth_box:                  {ours_ate_cm: 0.83, ours_tracked: 900, dso_ate_cm: 0.98, dso_tracked: 803}
+    synth_static_camera_person: {ours_ate_cm: 0.95, ours_tracked: 900, dso_ate_cm: 1.31, dso_tracked: 867}
     synth_static:               {ours_ate_cm: 0.60, ours_tracked: 900, dso_ate_cm: 0.61, dso_tracked: 852}
     # the real handheld camera path (conf/experiment/peers_handheld.yaml, results/records/peers_handheld.jsonl)
-    synth_walking_handheld:     {ours_ate_cm: 1.43, ours_tracked: 900, dso_ate_cm: 1.63, dso_tracked: 882}
-    synth_balloon_handheld:     {ours_ate_cm: 1.09, ours_tracked: 900, dso_ate_cm: 1.77, dso_tracked: 698}
-    synth_box_handheld:         {ours_ate_cm: 1.26, ours_tracked: 900, dso_ate_cm: 1.08, dso_tracked: 823}
+    synth_walking_handheld:     {ours_ate_cm: 1.49, ours_tracked: 900, dso_ate_cm: 1.63, dso_tracked: 882}
+    synth_balloon_handheld:     {ours_ate_cm: 1.11, ours_tracked: 900, dso_ate_cm: 1.77, dso_tracked: 698}
+    synth_box_handheld:         {ours_ate_cm: 1.25, ours_tracked: 900, dso_ate_cm: 1.08, dso_tracked: 823}
   # python -m dy3dgs.peers.side_by_side --pairs 3 seq=synth_box seq.seed=0 seq.frames=300 (quiet machine)
   tracking_fps_ratio_ours_over_dso: 0.67   # the peer table's: median tracking FPS 29.8 / DSO's 44.6 over 3 pairs (per pair 0.64-0.69; wall 0.61-0.65)
