@@ -18,31 +18,31 @@ synthetic:
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0044, 0.0037, 0.0075], median: 0.0044, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0044, 0.0037, 0.0074], median: 0.0044, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
     - name: fused+single_pass+sensor
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: sensor}
       slow: true
       ate_rmse_max_m: 0.007          # 0.017 before the rolling-shutter bending solve (median 0.0055 then)
-      measured: {seeds: [0.0024, 0.0052, 0.0034], median: 0.0034, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0024, 0.0052, 0.0034], median: 0.0034, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
     - name: fused+single_pass+map
       seq: synth_balloon
       variant: {mask: fused, pose: single_pass, depth: map}
       frames: 60
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0051, 0.0048, 0.0045], median: 0.0048, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0051, 0.0048, 0.0044], median: 0.0048, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
     - name: fused+iterative+map
       seq: synth_balloon
       variant: {mask: fused, pose: iterative, depth: map}
       frames: 60
       slow: true
       ate_rmse_max_m: 0.014
-      measured: {seeds: [0.0050, 0.0047, 0.0045], median: 0.0047, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0050, 0.0047, 0.0045], median: 0.0047, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
     - name: fused+single_pass+map
       seq: synth_static          # the control: masking must not hurt a static scene
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0041, 0.0039, 0.0073], median: 0.0041, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
+      measured: {seeds: [0.0041, 0.0039, 0.0074], median: 0.0041, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
   # median over the seeds of ATE(variant) / ATE(same variant with mask=none), on the same frames
   ratios:
     - name: fused-vs-none+map
@@ -55,7 +55,7 @@ synthetic:
         tracks these clips about as well as fused (balloon 60 frames: ratios 0.97, 1.01, 3.84 - seed 2 is worse
         WITH the mask; walking 40: 1.06, 0.99, 0.41; box 60: 0.88, 0.68, 0.89): re-set this gate (a longer or more
         dynamic clip) or make the mask pay again"
-      measured: {seeds: [1.0713, 1.0320, 0.7647], median: 1.0320, note: '2026-12-21, 2-core CPU, rolling-shutter bending solve with sensor depth (tracking.rolling_shutter_estimate: sensor), python -m dy3dgs.eval.gates'}
+      measured: {seeds: [1.0722, 1.0331, 0.7461], median: 1.0331, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
 
 # real: `make test-slow`, only for sequences present under the data root. The ceiling of each sequence is
 # tolerance_factor x the paper's published keyframe ATE of `method` for it (conf/published/<table>.yaml), for the
@@ -101,4 +101,4 @@ peers:
     synth_balloon_handheld:     {ours_ate_cm: 1.11, ours_tracked: 900, dso_ate_cm: 1.77, dso_tracked: 698}
     synth_box_handheld:         {ours_ate_cm: 1.25, ours_tracked: 900, dso_ate_cm: 1.08, dso_tracked: 823}
   # python -m dy3dgs.peers.side_by_side --pairs 3 seq=synth_box seq.seed=0 seq.frames=300 (quiet machine)
-  tracking_fps_ratio_ours_over_dso: 0.67   # the peer table's: median tracking FPS 29.8 / DSO's 44.6 over 3 pairs (per pair 0.64-0.69; wall 0.61-0.65)
+  tracking_fps_ratio_ours_over_dso: 0.67   # the peer table's, at 06fedfd (2026-12-21): per pair 0.62, 0.73, 0.65 tracking (median 0.65; ours 20.6-25.1 FPS, DSO 33.3-35.4; wall 0.59-0.69); before the colour-refined mask 0.64-0.69
