@@ -33,9 +33,8 @@ def _disc(radius: int) -> np.ndarray:
 
 def colour_codes(rgb: np.ndarray, bins: int) -> np.ndarray:
     """HxWx3 uint8 -> HxW int32 index of each pixel's colour in a bins^3 RGB histogram (bins a power of 2)."""
-    shift = 8 - int(np.log2(bins))
     bits = int(np.log2(bins))
-    r, g, b = ((rgb[..., c] >> shift).astype(np.int32) for c in range(3))
+    r, g, b = ((rgb[..., c] >> (8 - bits)).astype(np.int32) for c in range(3))
     return (r << (2 * bits)) | (g << bits) | b
 
 

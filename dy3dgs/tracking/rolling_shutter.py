@@ -106,8 +106,7 @@ def refine_pose_bending(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K
     # the prior in the units of the data term: the global-shutter fit's residual variance per coordinate
     prior = max(cost_start / dof, 1e-4) / prior_sigma_rad ** 2
     for _ in range(iterations):
-        Y = points @ T[:3, :3].T + T[:3, 3]
-        Z = Y + fraction[:, None] * np.cross(b[None, :], Y)
+        Z = _bent_camera_points(T, b, points, fraction)
         front = Z[:, 2] > 1e-6
         if front.sum() < 12:
             break
@@ -137,11 +136,17 @@ def refine_pose_bending(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K
     return BendingSolve(T, b, float(significance))
 
 
+def _bent_camera_points(T: np.ndarray, bending: np.ndarray, points: np.ndarray, fraction: np.ndarray) -> np.ndarray:
+    """(n, 3) camera-0 points -> (n, 3) where the camera reading each one's row sees it: Y = T X turned by its
+    row's share `fraction` of the (3,) bending (first order, Y + s b x Y)."""
+    Y = points @ T[:3, :3].T + T[:3, 3]
+    return Y + fraction[:, None] * np.cross(bending[None, :], Y)
+
+
 def _huber_cost(T: np.ndarray, bending: np.ndarray, points: np.ndarray, pixels: np.ndarray, fraction: np.ndarray,
                 K: np.ndarray, huber_px: float) -> float:
     """Sum of Huber costs (px^2: e^2 inside `huber_px`, linear beyond) of the bent model's reprojection errors."""
-    Y = points @ T[:3, :3].T + T[:3, 3]
-    Z = Y + fraction[:, None] * np.cross(bending[None, :], Y)
+    Z = _bent_camera_points(T, bending, points, fraction)
     z = np.where(Z[:, 2] > 1e-6, Z[:, 2], 1e-6)
     uv = np.stack([K[0, 0] * Z[:, 0] / z + K[0, 2], K[1, 1] * Z[:, 1] / z + K[1, 2]], axis=1)
     e = np.linalg.norm(uv - pixels, axis=1)

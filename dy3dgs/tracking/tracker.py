@@ -318,7 +318,9 @@ class Tracker:
             T_c1_c0 = result.T_c1_c0
             self._velocity = T_c1_c0.copy()
             self._steps = (self._steps + [float(np.linalg.norm(T_c1_c0[:3, 3]))])[-20:]
-            self._step_rotations = (self._step_rotations + [float(np.linalg.norm(so3_log(T_c1_c0[:3, :3])))])[-10:]
+            if self._estimates_bending:  # only the bending solve's prior reads them
+                self._step_rotations = (self._step_rotations
+                                        + [float(np.linalg.norm(so3_log(T_c1_c0[:3, :3])))])[-10:]
         T_wc = prev.T_wc @ invert(T_c1_c0)
         dynamic, unsafe = mask_result.mask, mask_result.unsafe_for_pose
         self.tracks.advance(flow, unsafe, predicted)
