@@ -57,11 +57,14 @@ class FlowMask(MaskStrategy):
     open_px, close_px: morphological opening / closing kernel sizes in pixels (0 = off);
     min_area_frac: connected blobs smaller than this fraction of the image are dropped;
     model_selection: 'inliers' | 'gric', how the model-free residual (before any pose) chooses between a
-    homography and a fundamental matrix (`residuals.model_free_residual`).
+    homography and a fundamental matrix (`residuals.model_free_residual`);
+    exit_margin_px: pixels whose expected position in frame t lies outside the image shrunk by this margin
+        (processing px) are cut from the mask, not from `pose_exclude` (`leaving_view`); None = keep them.
     """
 
     def __init__(self, k_sigma: float = 3.0, floor_px: float = 1.0, relative: float = 0.05, open_px: int = 3,
-                 close_px: int = 7, min_area_frac: float = 0.002, model_selection: str = "inliers") -> None:
+                 close_px: int = 7, min_area_frac: float = 0.002, model_selection: str = "inliers",
+                 exit_margin_px: float | None = 3.0) -> None:
         if k_sigma <= 0 or floor_px <= 0:
             raise ConfigError(f"mask.k_sigma={k_sigma} and mask.floor_px={floor_px} must both be > 0")
         if relative < 0 or not 0 <= min_area_frac < 1:
@@ -72,6 +75,7 @@ class FlowMask(MaskStrategy):
             raise ConfigError(f"mask.model_selection={model_selection!r} must be one of {MODEL_SELECTIONS} "
                               "(conf/mask/flow.yaml)")
         self.model_selection = model_selection
+        self.exit_margin_px = None if exit_margin_px is None else float(exit_margin_px)
 
     def residual_and_threshold(self, inputs: MaskInputs) -> tuple[np.ndarray, np.ndarray] | None:
         """(HxW residual px, HxW threshold px) or None when no residual can be formed."""
@@ -82,6 +86,24 @@ class FlowMask(MaskStrategy):
         threshold = residual_threshold(residual, inputs.flow, self.k_sigma, self.floor_px, self.relative,
                                        inputs.threshold_scale)
         return residual, threshold
+
+    def leaving_view(self, inputs: MaskInputs) -> np.ndarray | None:
+        """HxW bool pixels of frame t-1 that leave the view in frame t: their expected position (the ego flow where
+        it is known, the observed flow elsewhere) lies outside the image shrunk by `exit_margin_px`; None when
+        `exit_margin_px` is null. Their content is not in frame t, so the flow there is the matcher's
+        extrapolation from what stays in view, and its residual a strip of false movers along the border the
+        camera turns away from. They are cut from the mask; the pose still avoids them where they are flagged
+        (a mover at the border leaves the view too)."""
+        if self.exit_margin_px is None:
+            return None
+        h, w = inputs.flow.shape[:2]
+        motion = inputs.flow
+        if inputs.ego_flow is not None and inputs.ego_valid is not None:
+            motion = np.where(inputs.ego_valid[..., None], inputs.ego_flow, inputs.flow)
+        m = np.float32(self.exit_margin_px)
+        u = np.arange(w, dtype=np.float32)[None, :] + motion[..., 0]
+        v = np.arange(h, dtype=np.float32)[:, None] + motion[..., 1]
+        return (u < m) | (u > w - 1 - m) | (v < m) | (v > h - 1 - m)
 
     def binarise(self, raw: np.ndarray) -> np.ndarray:
         h, w = raw.shape
@@ -94,5 +116,11 @@ class FlowMask(MaskStrategy):
             empty = np.zeros((h, w), dtype=bool)
             return MaskResult(mask=empty, probability=None, flow_mask=empty, depth_mask=None)
         residual, threshold = rt
-        mask = self.binarise(residual > threshold)
-        return MaskResult(mask=mask, probability=None, flow_mask=mask, depth_mask=None)
+        flagged = residual > threshold
+        for_pose = self.binarise(flagged)
+        leaving = self.leaving_view(inputs)
+        if leaving is None:
+            return MaskResult(mask=for_pose, probability=None, flow_mask=for_pose, depth_mask=None)
+        mask = clean_mask(for_pose & ~leaving, 0, 0, int(self.min_area_frac * h * w))
+        return MaskResult(mask=mask, probability=None, flow_mask=mask, depth_mask=None,
+                          pose_exclude=for_pose)

@@ -44,11 +44,19 @@
    `network_segment_overlap` (0 by default) replaces `segment_overlap` there. Without snapping (that, or the
    monocular map depth, which renders the static scene and so shows the background where a mover stands:
    `MaskInputs.depth0_from_map`) the mask is shrunk by `halo_px` instead, about the width of that halo, and
-   with an observed depth (a network's; a sensor's only when too sparse to segment) each connected object then loses its pixels farther than its own depth by more than
-   `depth_gate_rel` (`_gate_by_depth`): the wall in its halo and between a walker's legs, which blurred edges
+   with an observed depth (a network's; a sensor's only when too sparse to segment) each object then loses its
+   pixels farther than its own depth by more than `depth_gate_rel` (`_gate_by_depth`; an object is a K-means
+   object within a connected region, so two movers that touch in the image keep their own depths): the wall in its halo and between a walker's legs, which blurred edges
    do not cut but a median depth does (tuning seeds 10-11, 150 frames, IoU walking / balloon / box
    0.607 / 0.705 / 0.665 -> 0.668 / 0.720 / 0.688 at 0.25; 0.15 took balloon down to 0.693).
-5. What the pose may use. T = 0.95 makes the mask cautious: an object is called dynamic only when that is near
+5. Pixels leaving the view. The pixels of frame t-1 whose expected position in frame t lies outside the image
+   (`FlowMask.leaving_view`, `exit_margin_px`) are cut from the mask at the end: their content is not in frame t,
+   so their flow is the matcher's extrapolation, and what it flags there is a strip of false movers along the
+   border the camera moves away from (tuning seeds 10, depth=learned: IoU +0.04 to +0.06). Everything before
+   (candidates, objects, posteriors) and the pose's exclusion below still see them: a mover at the border leaves
+   the view too, and cutting them earlier put its points back into the monocular pose (tuning seeds: walking
+   1.10 -> 1.28 cm).
+6. What the pose may use. T = 0.95 makes the mask cautious: an object is called dynamic only when that is near
    certain. The pose needs the opposite guarantee, pixels that are surely static, because a mover taken for
    static drags the pose along with it (and the map points seeded on it keep doing so) while a static pixel
    left out costs almost nothing. So `MaskResult.pose_exclude` is the mask united with every pixel the flow cue
@@ -154,6 +162,8 @@ class FusedMask(MaskStrategy):
     network_segment_overlap: the same when the depth is a network's (step 4);
     depth_gate_rel: where the mask was not snapped but an observed depth exists (a network's, or a sensor's too
         sparse to segment), drop object pixels farther than the object by this fraction (0 = off);
+    depth_gate_per_object: gate each K-means object of a connected region against its own depth (False: the
+        region as one, which cuts the farther of two touching movers away);
     halo_px: without a dense depth to snap to, shrink the mask by this many pixels instead (the flow's halo);
     texture_percentile: a pixel's flow evidence weighs fully when its texture (structure-tensor minimum
     eigenvalue) reaches this percentile of the frame's, proportionally less below (null = all pixels weigh 1);
@@ -168,7 +178,7 @@ class FusedMask(MaskStrategy):
                  max_objects: int = 4, max_samples: int = 1500, min_object_frac: float = 0.002,
                  segment_overlap: float = 0.5, halo_px: int = 4, texture_percentile: float | None = 50.0,
                  network_segment_overlap: float = 0.0,
-                 depth_gate_rel: float = 0.25,
+                 depth_gate_rel: float = 0.25, depth_gate_per_object: bool = True,
                  flow: dict | None = None, depth: dict | None = None, seed: int = 0) -> None:
         if not 0.0 < threshold < 1.0:
             raise ConfigError(f"mask.threshold={threshold} must be in (0, 1) (the paper uses 0.95)")
@@ -200,6 +210,7 @@ class FusedMask(MaskStrategy):
         if depth_gate_rel < 0:
             raise ConfigError(f"mask.depth_gate_rel={depth_gate_rel} must be >= 0 (0 = no depth gate)")
         self.depth_gate_rel = float(depth_gate_rel)
+        self.depth_gate_per_object = bool(depth_gate_per_object)
         self._texture_cache: tuple[np.ndarray, np.ndarray] | None = None  # (image, its weights), the last one
         self.flow_cue = FlowMask(**(flow or {}))
         self.depth_cue = DepthMask(**(depth or {}))
@@ -237,6 +248,7 @@ class FusedMask(MaskStrategy):
         depth_mask = depth_result.depth_mask
         if rt is None:
             flow_mask, soft, residual, threshold = empty, empty, np.zeros((h, w), np.float32), np.ones((h, w))
+            flow_for_pose = flow_mask
         else:
             residual, threshold = rt
             flow_mask = self.flow_cue.binarise(residual > threshold)
@@ -288,11 +300,20 @@ class FusedMask(MaskStrategy):
                 kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * self.halo_px + 1, 2 * self.halo_px + 1))
                 mask = cv2.erode(mask.astype(np.uint8), kernel).astype(bool)
             if self.depth_gate_rel > 0 and observed_depth is not None:
-                mask = self._gate_by_depth(mask, flow_mask, observed_depth)
-        # for the pose, the cautious T = 0.95 verdict is not enough (MaskResult.pose_exclude, step 5)
+                objects_full = None
+                if self.depth_gate_per_object:
+                    label_sub = np.zeros((hs, ws), np.int32)
+                    label_sub[rows, cols] = labels + 1
+                    objects_full = cv2.resize(label_sub, (w, h), interpolation=cv2.INTER_NEAREST)
+                mask = self._gate_by_depth(mask, flow_mask, observed_depth, objects_full)
+        # for the pose, the cautious T = 0.95 verdict is not enough (MaskResult.pose_exclude, step 6)
         exclude = mask | flow_mask
         if depth_mask is None:
             exclude |= (probability > 0.5) & candidates
+        # pixels leaving the view are not judged dynamic (`FlowMask.leaving_view`); the pose still avoids them
+        leaving = self.flow_cue.leaving_view(inputs)
+        if leaving is not None and mask.any():
+            mask = clean_mask(mask & ~leaving, 0, 0, int(self.min_object_frac * h * w))
         return MaskResult(mask=mask, probability=probability.astype(np.float32), flow_mask=flow_mask,
                           depth_mask=depth_mask, pose_exclude=exclude)
 
@@ -330,24 +351,49 @@ class FusedMask(MaskStrategy):
         prior[tracked] = self.stay * p[tracked] + self.prior * (1.0 - p[tracked])
         return np.clip(prior, 1e-3, 1.0 - 1e-3)
 
-    def _gate_by_depth(self, mask: np.ndarray, flow_mask: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    def _gate_by_depth(self, mask: np.ndarray, flow_mask: np.ndarray, depth: np.ndarray,
+                       objects: np.ndarray | None = None) -> np.ndarray:
         """Drop the pixels of each connected object of `mask` that lie farther than its own depth by more than
         `depth_gate_rel` (relative): the background the flow's halo and the gaps between a walker's legs put into
         it. An object's depth is the median observed depth (HxW metres, 0 = unknown) over its pixels the flow cue
-        flagged (its moving core), or over all of them when the cue flagged none."""
-        count, objects = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+        flagged (its moving core), or over all of them when the cue flagged none.
+
+        objects: HxW int32 K-means object of each candidate pixel (1..k; 0 = none), or None. With it, a connected
+        region is gated per K-means object inside it, each against its own depth: two movers that touch in the
+        image (a walker's leg against a ball in front of him) are one connected region, and gated as one, the
+        farther mover lies beyond the nearer one's limit and is cut away whole. Pixels of no object (the mask's
+        closing and hole filling) take the most permissive of the region's object limits."""
+        count, regions = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
         known = depth > 0
         keep = mask.copy()
         for label in range(1, count):
-            body = objects == label
-            core = body & flow_mask & known
-            if core.sum() < 20:
-                core = body & known
-            if core.sum() < 20:
+            body = regions == label
+            limit = self._depth_limit(body, flow_mask, depth, known)
+            if limit is None:
                 continue
-            limit = float(np.median(depth[core])) * (1.0 + self.depth_gate_rel)
-            keep[body & known & (depth > limit)] = False
+            parts = [] if objects is None else [v for v in np.unique(objects[body]) if v > 0]
+            if len(parts) < 2:
+                keep[body & known & (depth > limit)] = False
+                continue
+            limits = {}
+            for value in parts:
+                limits[value] = self._depth_limit(body & (objects == value), flow_mask, depth, known) or limit
+            # pixels of no object belong to whichever mover they fill in: the most permissive limit
+            limits[0] = max(limits.values())
+            for value, part_limit in limits.items():
+                keep[body & (objects == value) & known & (depth > part_limit)] = False
         return clean_mask(keep, 3, 0, int(self.min_object_frac * mask.size))
+
+    def _depth_limit(self, body: np.ndarray, flow_mask: np.ndarray, depth: np.ndarray,
+                     known: np.ndarray) -> float | None:
+        """The farthest depth (metres) `_gate_by_depth` keeps in the HxW bool region `body`: its moving core's
+        median depth x (1 + depth_gate_rel), or None when fewer than 20 of its pixels have a depth."""
+        core = body & flow_mask & known
+        if core.sum() < 20:
+            core = body & known
+        if core.sum() < 20:
+            return None
+        return float(np.median(depth[core])) * (1.0 + self.depth_gate_rel)
 
     def _snap_to_segments(self, mask: np.ndarray, segments: tuple[int, np.ndarray], overlap: float) -> np.ndarray:
         """Drop mask pixels on depth segments (of a dense depth) the mask covers less than `overlap` of

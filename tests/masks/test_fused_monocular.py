@@ -121,3 +121,50 @@ def test_the_depth_gate_drops_the_background_in_an_objects_halo_and_keeps_the_ob
     gated = FusedMask(depth_gate_rel=0.15)._gate_by_depth(grown, core, depth)
     assert (gated & truth).sum() >= 0.97 * truth.sum()
     assert (gated & ~truth).sum() <= 0.05 * (grown & ~truth).sum()
+
+
+@pytest.mark.parametrize("per_object", [True, False])
+def test_two_touching_movers_are_each_gated_against_their_own_depth(per_object):
+    """A ball 1 m away whose outline touches a walker 2 m away, before a wall 4 m away: one connected region of
+    the mask. Gated as one region, the walker lies beyond the ball's depth limit and is cut away whole; gated per
+    K-means object (the objects the posterior judged), each keeps its pixels and only the wall halo goes."""
+    h, w = 120, 160
+    depth = np.full((h, w), 4.0, np.float32)
+    depth[60:110, 20:70] = 1.0  # the ball (its core is the larger part of the region: its depth is the median)
+    depth[30:100, 70:90] = 2.0  # the walker, touching it
+    truth = depth < 3.9
+    grown = cv2.dilate(truth.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)  # + 4 px of halo
+    core = cv2.erode(truth.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    objects = np.zeros((h, w), np.int32)  # the K-means objects: nearest of the two centres
+    cols = np.arange(w)[None, :].repeat(h, 0)
+    objects[grown] = np.where(cols[grown] < 70, 1, 2)
+    gated = FusedMask(depth_gate_rel=0.25)._gate_by_depth(grown, core, depth, objects if per_object else None)
+    walker = depth == 2.0
+    if per_object:
+        assert (gated & walker).sum() >= 0.95 * walker.sum()
+        assert (gated & truth).sum() >= 0.95 * truth.sum()
+    else:
+        assert (gated & walker).sum() <= 0.05 * walker.sum()
+    assert (gated & ~truth).sum() <= 0.05 * (grown & ~truth).sum()
+
+
+def test_the_fused_mask_cuts_pixels_leaving_the_view_but_the_pose_still_avoids_them():
+    """The camera slides right: the left 11 columns of frame t-1 leave the view and their flow is the matcher's
+    extrapolation (zero), a strip of large residuals. The fused mask keeps the real mover and not the strip; the
+    pose's exclusion keeps both (the setting null keeps the strip in the mask too)."""
+    from dy3dgs.geometry import se3_exp
+
+    K = np.array([[270.0, 0, 159.5], [0, 270.0, 119.5], [0, 0, 1.0]])
+    depth = np.full((240, 320), 2.0, np.float32)
+    T_slide = se3_exp(np.array([-0.08, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    ego, valid = fast_ego_flow(depth, K, T_slide)
+    flow = ego.copy()
+    flow[:, :11] = 0.0
+    flow[100:140, 150:190] += np.array([0.0, 5.0], np.float32)
+    rgb = np.random.default_rng(0).integers(0, 255, (240, 320, 3), dtype=np.uint8)
+    inputs = MaskInputs(rgb, rgb, flow, depth, ego, valid, 1.0, None, T_slide, K, depth0_from_map=True)
+    cut = FusedMask(halo_px=0)(inputs)
+    kept = FusedMask(halo_px=0, flow={"exit_margin_px": None})(inputs)
+    assert cut.mask[105:135, 155:185].mean() > 0.9
+    assert cut.mask[:, :8].mean() < 0.01 < 0.5 < kept.mask[:, :8].mean()
+    assert cut.unsafe_for_pose[:, :8].mean() > 0.5

@@ -122,3 +122,29 @@ def test_robust_scale_and_clean_mask():
     mask[50, 50] = True
     cleaned = clean_mask(mask, 3, 3, 20)
     assert cleaned[25, 25] and not cleaned[50, 50]
+
+
+@pytest.mark.parametrize("margin", [None, 3.0])
+def test_pixels_leaving_the_view_are_not_judged_when_an_exit_margin_is_set(margin):
+    """The camera slides right, so the image content moves ~11 px left and the left 11 columns of frame t-1 leave
+    the view. There a matcher can only extrapolate (here: zero flow), a strip of large residuals along the
+    border. With an exit margin the mask does not judge those pixels (the pose still avoids them); the real mover in
+    the middle is flagged either way."""
+    from dy3dgs.masks.base import MaskInputs
+    from dy3dgs.masks.flow_mask import FlowMask
+
+    depth = np.full((240, 320), 2.0, np.float32)
+    T_slide = se3_exp(np.array([-0.08, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    ego, valid = fast_ego_flow(depth, K, T_slide)
+    assert -12 < np.median(ego[..., 0]) < -10
+    flow = ego.copy()
+    flow[:, :11] = 0.0  # leaving: the matcher's extrapolation
+    flow[100:140, 150:190] += np.array([0.0, 5.0], np.float32)  # a mover
+    rgb = np.zeros((240, 320, 3), np.uint8)
+    inputs = MaskInputs(rgb, rgb, flow, depth, ego, valid, 1.0, None, T_slide, K)
+    result = FlowMask(exit_margin_px=margin)(inputs)
+    mask = result.mask
+    assert mask[105:135, 155:185].mean() > 0.9
+    strip = mask[:, :8].mean()
+    assert strip < 0.01 if margin is not None else strip > 0.5
+    assert result.unsafe_for_pose[:, :8].mean() > 0.5  # the pose avoids the strip either way
