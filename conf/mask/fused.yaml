@@ -20,7 +20,7 @@ halo_px: 4             # without dense depth: shrink the mask by this many px (t
 texture_percentile: 50 # flow evidence weighs fully at this percentile of the frame's texture, less below (null = off)
 depth_gate_rel: 0.25   # unsnapped observed depth (a network's): drop object pixels farther than the object by this fraction (0 = off)
 depth_gate_per_object: true  # ... each K-means object of a connected region against its own depth (false: the region
-                       # as one, which cut a walker touching a nearer ball away whole; results/fused_depth_gate.md)
+                       # as one, which cut a walker touching a nearer ball away whole; results/mask_exit_margin.md)
 flow: {}               # options of the flow cue (conf/mask/flow.yaml keys)
 depth: {}              # options of the depth cue (conf/mask/depth.yaml keys)
 seed: 0                # candidate subsampling and K-means initialisation, added to the run's seed (seed + repeat)

@@ -50,7 +50,9 @@
    do not cut but a median depth does (tuning seeds 10-11, 150 frames, IoU walking / balloon / box
    0.607 / 0.705 / 0.665 -> 0.668 / 0.720 / 0.688 at 0.25; 0.15 took balloon down to 0.693).
 5. Pixels leaving the view. The pixels of frame t-1 whose expected position in frame t lies outside the image
-   (`FlowMask.leaving_view`, `exit_margin_px`) are cut from the mask at the end: their content is not in frame t,
+   (`FlowMask.leaving_view`, `exit_margin_px`) are cut from an unsnapped mask (snapping to a sensor's depth
+   segments already drops what they flag: with sensor depth the cut changed IoU by +-0.005 on the tuning seeds and
+   cost 10 % ATE on walking, 0.86 -> 0.95 cm): their content is not in frame t,
    so their flow is the matcher's extrapolation, and what it flags there is a strip of false movers along the
    border the camera moves away from (tuning seeds 10, depth=learned: IoU +0.04 to +0.06). Everything before
    (candidates, objects, posteriors) and the pose's exclusion below still see them: a mover at the border leaves
@@ -293,7 +295,8 @@ class FusedMask(MaskStrategy):
         mask = fill_holes(clean_mask(mask, 0, 7, int(self.min_object_frac * h * w)))
         # a network's depth is smooth across object edges: its segments leak into the background (step 4)
         overlap = self.network_segment_overlap if self.depth_cue.depth_source is not None else self.segment_overlap
-        if overlap > 0 and segments is not None and mask.any():
+        snapped = overlap > 0 and segments is not None and mask.any()
+        if snapped:
             mask = self._snap_to_segments(mask, segments, overlap)
         elif mask.any():
             if self.halo_px > 0:
@@ -308,12 +311,13 @@ class FusedMask(MaskStrategy):
                 mask = self._gate_by_depth(mask, flow_mask, observed_depth, objects_full)
         # for the pose, the cautious T = 0.95 verdict is not enough (MaskResult.pose_exclude, step 6)
         exclude = mask | flow_mask
+        if mask.any() and not snapped:
+            # pixels leaving the view are not judged dynamic (step 5); the pose's exclusion above keeps them
+            leaving = self.flow_cue.leaving_view(inputs)
+            if leaving is not None:
+                mask = clean_mask(mask & ~leaving, 0, 0, int(self.min_object_frac * h * w))
         if depth_mask is None:
             exclude |= (probability > 0.5) & candidates
-        # pixels leaving the view are not judged dynamic (`FlowMask.leaving_view`); the pose still avoids them
-        leaving = self.flow_cue.leaving_view(inputs)
-        if leaving is not None and mask.any():
-            mask = clean_mask(mask & ~leaving, 0, 0, int(self.min_object_frac * h * w))
         return MaskResult(mask=mask, probability=probability.astype(np.float32), flow_mask=flow_mask,
                           depth_mask=depth_mask, pose_exclude=exclude)
 
