@@ -18,31 +18,31 @@ synthetic:
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0044, 0.0037, 0.0074], median: 0.0044, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
+      measured: {seeds: [0.0044, 0.0037, 0.0074], median: 0.0044, note: '2026-12-21, at e60757d (pixels leaving the view cut from the mask), 2-core CPU'}
     - name: fused+single_pass+sensor
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: sensor}
       slow: true
       ate_rmse_max_m: 0.007          # 0.017 before the rolling-shutter bending solve (median 0.0055 then)
-      measured: {seeds: [0.0024, 0.0052, 0.0034], median: 0.0034, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
+      measured: {seeds: [0.0024, 0.0052, 0.0034], median: 0.0034, note: '2026-12-21, at e60757d (pixels leaving the view cut from the mask), 2-core CPU'}
     - name: fused+single_pass+map
       seq: synth_balloon
       variant: {mask: fused, pose: single_pass, depth: map}
       frames: 60
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0051, 0.0048, 0.0044], median: 0.0048, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
+      measured: {seeds: [0.0051, 0.0048, 0.0044], median: 0.0048, note: '2026-12-21, at e60757d (pixels leaving the view cut from the mask), 2-core CPU'}
     - name: fused+iterative+map
       seq: synth_balloon
       variant: {mask: fused, pose: iterative, depth: map}
       frames: 60
       slow: true
       ate_rmse_max_m: 0.014
-      measured: {seeds: [0.0050, 0.0047, 0.0045], median: 0.0047, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
+      measured: {seeds: [0.0050, 0.0047, 0.0045], median: 0.0047, note: '2026-12-21, at e60757d (pixels leaving the view cut from the mask), 2-core CPU'}
     - name: fused+single_pass+map
       seq: synth_static          # the control: masking must not hurt a static scene
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0041, 0.0039, 0.0074], median: 0.0041, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
+      measured: {seeds: [0.0041, 0.0039, 0.0074], median: 0.0041, note: '2026-12-21, at e60757d (pixels leaving the view cut from the mask), 2-core CPU'}
   # median over the seeds of ATE(variant) / ATE(same variant with mask=none), on the same frames
   ratios:
     - name: fused-vs-none+map
@@ -55,7 +55,7 @@ synthetic:
         tracks these clips about as well as fused (balloon 60 frames: ratios 0.97, 1.01, 3.84 - seed 2 is worse
         WITH the mask; walking 40: 1.06, 0.99, 0.41; box 60: 0.88, 0.68, 0.89): re-set this gate (a longer or more
         dynamic clip) or make the mask pay again"
-      measured: {seeds: [1.0722, 1.0331, 0.7461], median: 1.0331, note: '2026-12-21, at 9ac9ff9 (the colour-refined mask), 2-core CPU'}
+      measured: {seeds: [1.0722, 1.0320, 0.7461], median: 1.0320, note: '2026-12-21, at e60757d (pixels leaving the view cut from the mask), 2-core CPU'}
 
 # real: `make test-slow`, only for sequences present under the data root. The ceiling of each sequence is
 # tolerance_factor x the paper's published keyframe ATE of `method` for it (conf/published/<table>.yaml), for the
@@ -89,16 +89,16 @@ tracker_scenes:
 # median of 3 repeats per seed), and frames tracked of 900. Not a `make test` gate (15 runs of 300 frames): the
 # synthetic gates above hold our side of it on short clips; these are the figures a tracker change is judged by.
 peers:
-  measured_on: '2026-12-21, 2-core CPU, ours at 06fedfd with the colour-refined mask (mapping off: the same trajectory; configs 83d13059 and 758f32a4 in results/peers.csv), DSO 7b0c99f + compat patch (repeats re-run 2026-12-18)'
+  measured_on: '2026-12-21, 2-core CPU, ours at 11996eb with the exit cut (mapping off: the same trajectory; monocular code identical to e60757d), DSO 7b0c99f + compat patch (repeats re-run 2026-12-18)'
   scenes:
-    synth_walking:              {ours_ate_cm: 1.07, ours_tracked: 900, dso_ate_cm: 2.97, dso_tracked: 218}
+    synth_walking:              {ours_ate_cm: 1.09, ours_tracked: 900, dso_ate_cm: 2.97, dso_tracked: 218}
     synth_balloon:              {ours_ate_cm: 1.39, ours_tracked: 900, dso_ate_cm: 4.77, dso_tracked: 306}
-    synth_box:                  {ours_ate_cm: 0.83, ours_tracked: 900, dso_ate_cm: 0.98, dso_tracked: 803}
-    synth_static_camera_person: {ours_ate_cm: 0.95, ours_tracked: 900, dso_ate_cm: 1.31, dso_tracked: 867}
-    synth_static:               {ours_ate_cm: 0.60, ours_tracked: 900, dso_ate_cm: 0.61, dso_tracked: 852}
+    synth_box:                  {ours_ate_cm: 0.77, ours_tracked: 900, dso_ate_cm: 0.98, dso_tracked: 803}
+    synth_static_camera_person: {ours_ate_cm: 0.92, ours_tracked: 900, dso_ate_cm: 1.31, dso_tracked: 867}
+    synth_static:               {ours_ate_cm: 0.61, ours_tracked: 900, dso_ate_cm: 0.61, dso_tracked: 852}
     # the real handheld camera path (conf/experiment/peers_handheld.yaml, results/records/peers_handheld.jsonl)
-    synth_walking_handheld:     {ours_ate_cm: 1.49, ours_tracked: 900, dso_ate_cm: 1.63, dso_tracked: 882}
-    synth_balloon_handheld:     {ours_ate_cm: 1.11, ours_tracked: 900, dso_ate_cm: 1.77, dso_tracked: 698}
+    synth_walking_handheld:     {ours_ate_cm: 1.54, ours_tracked: 900, dso_ate_cm: 1.63, dso_tracked: 882}
+    synth_balloon_handheld:     {ours_ate_cm: 1.12, ours_tracked: 900, dso_ate_cm: 1.77, dso_tracked: 698}
     synth_box_handheld:         {ours_ate_cm: 1.25, ours_tracked: 900, dso_ate_cm: 1.08, dso_tracked: 823}
   # python -m dy3dgs.peers.side_by_side --pairs 3 seq=synth_box seq.seed=0 seq.frames=300 (quiet machine)
-  tracking_fps_ratio_ours_over_dso: 0.67   # the peer table's, at 06fedfd (2026-12-21): per pair 0.62, 0.73, 0.65 tracking (median 0.65; ours 20.6-25.1 FPS, DSO 33.3-35.4; wall 0.59-0.69); before the colour-refined mask 0.64-0.69
+  tracking_fps_ratio_ours_over_dso: 0.65   # the peer table's, at e60757d (2026-12-21, config 7299cbae): per pair 0.43, 0.68, 0.69 tracking (median 0.68; ours 16.8-28.1 FPS, DSO 36.1-41.4; the first pair ran slow); at 06fedfd 0.67
