@@ -75,6 +75,9 @@ class FlowMask(MaskStrategy):
             raise ConfigError(f"mask.model_selection={model_selection!r} must be one of {MODEL_SELECTIONS} "
                               "(conf/mask/flow.yaml)")
         self.model_selection = model_selection
+        if exit_margin_px is not None and not exit_margin_px >= 0:
+            raise ConfigError(f"mask.exit_margin_px={exit_margin_px} must be >= 0 (px), or null to keep the pixels "
+                              "leaving the view in the mask")
         self.exit_margin_px = None if exit_margin_px is None else float(exit_margin_px)
 
     def residual_and_threshold(self, inputs: MaskInputs) -> tuple[np.ndarray, np.ndarray] | None:

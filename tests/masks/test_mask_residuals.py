@@ -148,3 +148,11 @@ def test_pixels_leaving_the_view_are_not_judged_when_an_exit_margin_is_set(margi
     strip = mask[:, :8].mean()
     assert strip < 0.01 if margin is not None else strip > 0.5
     assert result.unsafe_for_pose[:, :8].mean() > 0.5  # the pose avoids the strip either way
+
+
+def test_a_negative_exit_margin_is_a_config_error():
+    from dy3dgs.errors import ConfigError
+    from dy3dgs.masks.flow_mask import FlowMask
+
+    with pytest.raises(ConfigError, match="mask.exit_margin_px"):
+        FlowMask(exit_margin_px=-1)
