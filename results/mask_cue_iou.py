@@ -15,12 +15,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from omegaconf import OmegaConf
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from dy3dgs.pipeline import build_components  # noqa: E402
-from dy3dgs.report.mask_figure import _compose  # noqa: E402
-from dy3dgs.tracking.tracker import Tracker  # noqa: E402
+from dy3dgs.report.mask_figure import tracker_for_run  # noqa: E402
 
 
 class _Recorder:
@@ -41,10 +38,7 @@ def main(argv: list[str]) -> None:
     if len(argv) < 3:
         raise SystemExit(__doc__)
     seq, seed, frames = argv[0], int(argv[1]), int(argv[2])
-    cfg = _compose([f"seq={seq}", f"seq.seed={seed}", f"seq.frames={frames}", "mapping.enabled=false", *argv[3:]])
-    sequence, flow, depth, mask, pose = build_components(cfg)
-    tracker = Tracker(sequence.intrinsics, flow, depth, mask, pose,
-                      **OmegaConf.to_container(cfg.tracking, resolve=True))
+    sequence, tracker = tracker_for_run([f"seq={seq}", f"seq.seed={seed}", f"seq.frames={frames}", *argv[3:]])
     recorder = _Recorder(tracker.mask)
     tracker.mask = recorder
     mask_for = sequence.ground_truth().mask_for

@@ -108,6 +108,12 @@ class FlowMask(MaskStrategy):
         v = np.arange(h, dtype=np.float32)[:, None] + motion[..., 1]
         return (u < m) | (u > w - 1 - m) | (v < m) | (v > h - 1 - m)
 
+    def without_leaving(self, mask: np.ndarray, inputs: MaskInputs, min_area_px: int) -> np.ndarray:
+        """HxW bool `mask` less the pixels leaving the view (`leaving_view`), with the blobs then smaller than
+        `min_area_px` dropped; `mask` itself when `exit_margin_px` is null."""
+        leaving = self.leaving_view(inputs)
+        return mask if leaving is None else clean_mask(mask & ~leaving, 0, 0, min_area_px)
+
     def binarise(self, raw: np.ndarray) -> np.ndarray:
         h, w = raw.shape
         return clean_mask(raw, self.open_px, self.close_px, int(self.min_area_frac * h * w))
@@ -119,11 +125,7 @@ class FlowMask(MaskStrategy):
             empty = np.zeros((h, w), dtype=bool)
             return MaskResult(mask=empty, probability=None, flow_mask=empty, depth_mask=None)
         residual, threshold = rt
-        flagged = residual > threshold
-        for_pose = self.binarise(flagged)
-        leaving = self.leaving_view(inputs)
-        if leaving is None:
-            return MaskResult(mask=for_pose, probability=None, flow_mask=for_pose, depth_mask=None)
-        mask = clean_mask(for_pose & ~leaving, 0, 0, int(self.min_area_frac * h * w))
+        for_pose = self.binarise(residual > threshold)
+        mask = self.without_leaving(for_pose, inputs, int(self.min_area_frac * h * w))
         return MaskResult(mask=mask, probability=None, flow_mask=mask, depth_mask=None,
-                          pose_exclude=for_pose)
+                          pose_exclude=None if mask is for_pose else for_pose)

@@ -250,7 +250,6 @@ class FusedMask(MaskStrategy):
         depth_mask = depth_result.depth_mask
         if rt is None:
             flow_mask, soft, residual, threshold = empty, empty, np.zeros((h, w), np.float32), np.ones((h, w))
-            flow_for_pose = flow_mask
         else:
             residual, threshold = rt
             flow_mask = self.flow_cue.binarise(residual > threshold)
@@ -313,9 +312,7 @@ class FusedMask(MaskStrategy):
         exclude = mask | flow_mask
         if mask.any() and not snapped:
             # pixels leaving the view are not judged dynamic (step 5); the pose's exclusion above keeps them
-            leaving = self.flow_cue.leaving_view(inputs)
-            if leaving is not None:
-                mask = clean_mask(mask & ~leaving, 0, 0, int(self.min_object_frac * h * w))
+            mask = self.flow_cue.without_leaving(mask, inputs, int(self.min_object_frac * h * w))
         if depth_mask is None:
             exclude |= (probability > 0.5) & candidates
         return MaskResult(mask=mask, probability=probability.astype(np.float32), flow_mask=flow_mask,

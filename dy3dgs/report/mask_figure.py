@@ -29,23 +29,29 @@ def _compose(overrides: Sequence[str]):
         return compose("config", overrides=list(overrides))
 
 
-def masks_on_frames(seq: str, frames: Sequence[int], kinds: Sequence[str] = MASK_KINDS,
-                    overrides: Sequence[str] = ()) -> tuple[list[np.ndarray], dict[str, list[np.ndarray]]]:
-    """Run the tracker once per mask strategy over frames 0..max(frames) of `seq`; -> (rgb of each requested
-    frame, {kind: [HxW bool mask per requested frame]}, plus "ground truth" when the sequence has masks)."""
+def tracker_for_run(overrides: Sequence[str]):
+    """-> (the sequence, a Tracker with its components) of the run recipe with `overrides` (Hydra key=value
+    strings) and mapping off: the tracker alone, as the mask tools run it frame by frame."""
     from omegaconf import OmegaConf
 
     from dy3dgs.pipeline import build_components
     from dy3dgs.tracking.tracker import Tracker
 
+    cfg = _compose(["mapping.enabled=false", *overrides])
+    sequence, flow, depth, mask, pose = build_components(cfg)
+    return sequence, Tracker(sequence.intrinsics, flow, depth, mask, pose,
+                             **OmegaConf.to_container(cfg.tracking, resolve=True))
+
+
+def masks_on_frames(seq: str, frames: Sequence[int], kinds: Sequence[str] = MASK_KINDS,
+                    overrides: Sequence[str] = ()) -> tuple[list[np.ndarray], dict[str, list[np.ndarray]]]:
+    """Run the tracker once per mask strategy over frames 0..max(frames) of `seq`; -> (rgb of each requested
+    frame, {kind: [HxW bool mask per requested frame]}, plus "ground truth" when the sequence has masks)."""
     wanted = sorted(set(int(f) for f in frames))
     rgbs: list[np.ndarray] = []
     masks: dict[str, list[np.ndarray]] = {}
     for kind in kinds:
-        cfg = _compose([f"seq={seq}", f"mask={kind}", "mapping.enabled=false", *overrides])
-        sequence, flow, depth, mask, pose = build_components(cfg)
-        tracker = Tracker(sequence.intrinsics, flow, depth, mask, pose,
-                          **OmegaConf.to_container(cfg.tracking, resolve=True))
+        sequence, tracker = tracker_for_run([f"seq={seq}", f"mask={kind}", *overrides])
         collected = []
         for index in range(min(len(sequence), wanted[-1] + 1)):
             frame = sequence.frame(index)
