@@ -153,7 +153,8 @@ def assign_rows(frame, always: Sequence[str] = LABEL_AXES, prefix: str = MEASURE
     the second becomes a row of its own. A label names the `always` axes plus any other axis that varies within
     `frame` ('Ours (fused+single_pass, depth=sensor)'), or the record's `row_label`; rows that would share a label
     (they differ in a setting no axis names, e.g. `seq.frames`) get the first 8 characters of their row hash
-    ('Ours (fused+single_pass) [config 1a2b3c4d]', the CSV's `cell_hash` column holds them whole)."""
+    ('Ours (fused+single_pass) [config 1a2b3c4d]', the CSV's `cell_hash` column holds them whole) - unless they
+    never meet on a sequence: then they are one row (`_merge_disjoint_rows`)."""
     work = frame.copy()
     if work.empty:
         return work.assign(_row=[], _label=[])
@@ -170,6 +171,10 @@ def assign_rows(frame, always: Sequence[str] = LABEL_AXES, prefix: str = MEASURE
     base = {}
     for row_key, group in work.groupby("_row", sort=False):
         base[row_key] = _base_label(group.iloc[0], always, varying, prefix)
+    merged = _merge_disjoint_rows(work, base)
+    if merged:
+        work["_row"] = work["_row"].map(lambda key: merged.get(key, key))
+        base = {key: label for key, label in base.items() if key not in merged}
     labels = dict(base)
     for label in {label for label in base.values() if list(base.values()).count(label) > 1}:
         keys = [key for key, value in base.items() if value == label]
@@ -181,6 +186,33 @@ def assign_rows(frame, always: Sequence[str] = LABEL_AXES, prefix: str = MEASURE
             labels[key] = f"{label} [config {short[key][:width] if width else key}]"
     work["_label"] = work["_row"].map(labels)
     return work
+
+
+def _merge_disjoint_rows(work, base: dict[str, str]) -> dict[str, str]:
+    """{row key: the row key it joins} for rows that share a label but no sequence (`column`).
+
+    The row hash covers the sequence's settings (its length, camera path) besides the method's, so one variant run
+    by two experiments on different sequences - ours on the peers' scenes and on their handheld replays - is two
+    configurations, and would be two columns of one table, each half empty. They never meet on a sequence, so one
+    row shows both; rows that do meet (a 150- and a 300-frame run on one scene) stay apart. The newest row (latest
+    record) is the one the others join, and the table's provenance line names every commit behind it."""
+    when = work["recorded_at"].astype(str) if "recorded_at" in work else work["_row"].map(lambda _: "")
+    columns = {key: set(group["column"]) for key, group in work.groupby("_row", sort=False)}
+    newest = {key: group.max() for key, group in when.groupby(work["_row"], sort=False)}
+    merged: dict[str, str] = {}
+    for label in sorted(set(base.values())):
+        keys = sorted((k for k, v in base.items() if v == label), key=lambda k: newest[k], reverse=True)
+        if len(keys) < 2:
+            continue
+        clusters: list[tuple[str, set]] = []
+        for key in keys:
+            home = next((c for c in clusters if not (c[1] & columns[key])), None)
+            if home is None:
+                clusters.append((key, set(columns[key])))
+            else:
+                home[1].update(columns[key])
+                merged[key] = home[0]
+    return merged
 
 
 @dataclass
@@ -303,3 +335,62 @@ def provenance_of(frame) -> dict[str, str]:
         "date": f"{dates[0]}..{dates[-1]}" if len(dates) > 1 and dates[0] != dates[-1] else (dates[0] if dates else ""),
         "runs": str(len(frame)),
     }
+
+
+@dataclass
+class Superseded:
+    """The runs `drop_superseded` left out: how many runs, of how many configurations, on which sequences."""
+
+    runs: int = 0
+    configurations: int = 0
+    sequences: tuple = ()
+
+    def line(self) -> str:
+        """One README sentence, '' when nothing was left out."""
+        if not self.runs:
+            return ""
+        return (f"Superseded runs left out: {self.runs} runs of {self.configurations} older configurations (on "
+                f"{', '.join(self.sequences)}), each re-run later under the same variant on the same sequence "
+                "from another commit; their records stay in the records files (`--all-configurations` shows them).")
+
+
+def drop_superseded(frame):
+    """(`frame` without the runs of superseded configurations, Superseded) from a prepare_records() frame.
+
+    A table row is one configuration, and a default that changes between commits makes a new one: without this,
+    every re-run of the same variant adds a column beside the old ones and a reader cannot tell which is today's.
+    A configuration's runs are superseded where the same measurement was made again later: another configuration
+    of the same variant (the same `variant_<axis>` values and row label) on the same sequence, generator seed,
+    sequence length and footing (Gaussian map on or off), recorded entirely after them, from commits they share
+    none of. Configurations run at the same commit, or in overlapping time, are all kept, with their
+    `[config ...]` labels: they differ in some setting on purpose."""
+    if not len(frame) or "recorded_at" not in frame:
+        return frame, Superseded()
+    commits = frame["provenance.git_commit"] if "provenance.git_commit" in frame else [None] * len(frame)
+    gaussians = frame["gaussians"] if "gaussians" in frame else [None] * len(frame)
+    length = frame["frames_in_sequence"] if "frames_in_sequence" in frame else [None] * len(frame)
+    work = frame.assign(
+        _commit=[str(c) if isinstance(c, str) else "" for c in commits],
+        _when=frame["recorded_at"].astype(str),
+        _label_key=frame["row_label"].map(lambda v: v if isinstance(v, str) else ""),
+        _mapped=[g is not None and g == g for g in gaussians],
+        _length=[-1 if v is None or v != v else int(v) for v in length],
+        _seed=frame["seed_key"].map(lambda v: -1 if v is None else int(v)))
+    keys = [*(f"variant_{a}" for a in VARIANT_AXES), "_label_key", "column", "_seed", "_length", "_mapped"]
+    drop = np.zeros(len(work), bool)
+    gone_rows, gone_sequences = set(), set()
+    for _, group in work.groupby(keys, sort=False):
+        spans = {row: (runs["_when"].min(), runs["_when"].max(), set(runs["_commit"]) - {""})
+                 for row, runs in group.groupby("row", sort=False)}
+        if len(spans) < 2:
+            continue
+        newest = max(spans, key=lambda r: spans[r][1])
+        first_new, _, new_commits = spans[newest]
+        for row, (_, last, row_commits) in spans.items():
+            if row != newest and last < first_new and row_commits and not (row_commits & new_commits):
+                drop |= work.index.isin(group.index[group["row"] == row])
+                gone_rows.add(row)
+                gone_sequences.add(str(group["column"].iloc[0]))
+    kept = frame[~drop]
+    return kept, Superseded(runs=int(drop.sum()), configurations=len(gone_rows),
+                            sequences=tuple(sorted(gone_sequences, key=sequence_sort_key)))

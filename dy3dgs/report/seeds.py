@@ -62,10 +62,11 @@ METRICS = {
 }
 
 
-def seed_table(records_dir: str | Path, metric: str = "ate_rmse_kf_m"):
+def seed_table(records_dir: str | Path, metric: str = "ate_rmse_kf_m", all_configurations: bool = False):
     """-> (per-run DataFrame with columns sequence, seed, variant, ate_cm, iou, failed; Markdown text), from the
     complete (ok or failed) records of `records_dir` that carry a sequence seed. A failed run, or an ok run whose
-    trajectory could not be evaluated, has no ATE and counts in `failed`."""
+    trajectory could not be evaluated, has no ATE and counts in `failed`. Runs of superseded configurations
+    (collate.drop_superseded) are left out, and said to be, unless `all_configurations`."""
     import pandas as pd
 
     frame = read_records(records_dir)
@@ -75,7 +76,11 @@ def seed_table(records_dir: str | Path, metric: str = "ate_rmse_kf_m"):
     if frame.empty:
         return (pd.DataFrame(columns=["sequence", "seed", "variant", "ate_cm", "iou", "failed"]),
                 "no seeded runs found\n")
-    work = collate.assign_rows(collate.prepare_records(frame))
+    prepared = collate.prepare_records(frame)
+    superseded = collate.Superseded()
+    if not all_configurations:
+        prepared, superseded = collate.drop_superseded(prepared)
+    work = collate.assign_rows(prepared)
     failed = [(run["status"] == collate.FAILED) or collate.is_unevaluable(run) for _, run in work.iterrows()]
     runs = pd.DataFrame({
         "sequence": work["sequence"],
@@ -96,7 +101,8 @@ def seed_table(records_dir: str | Path, metric: str = "ate_rmse_kf_m"):
     overall[("failed", "count")] = runs.groupby("variant")["failed"].sum()
     text = "\n\n".join([
         f"Runs from `{records_dir}` ({METRICS[metric]}; mask IoU pixel-summed per run; means "
-        "over the runs that did not fail, failed runs counted beside them).",
+        "over the runs that did not fail, failed runs counted beside them)."
+        + (f" {superseded.line()}" if superseded.runs else ""),
         "### Per sequence and seed\n\n" + frame_markdown(per_seed),
         "### Mean per sequence\n\n" + frame_markdown(per_sequence),
         "### All runs\n\n" + frame_markdown(overall),
@@ -109,13 +115,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("records", help="a records folder (records_dir of the sweep) or an exported .jsonl of it")
     parser.add_argument("--out", help="also write the Markdown to this file (atomically)")
     parser.add_argument("--metric", choices=sorted(METRICS), default="ate_rmse_kf_m", help="the ATE column")
+    parser.add_argument("--all-configurations", action="store_true",
+                        help="keep the runs of superseded configurations (the same variant re-run later from another "
+                             "commit on the same sequence and seed) as columns of their own")
     args = parser.parse_args(argv)
     source = Path(args.records)
     if not ((source / "runs").is_dir() or (source.is_file() and source.suffix == ".jsonl")):
         print(f"error: {args.records} has no runs/ folder and is no .jsonl export; pass the records_dir the sweep "
               "wrote to (e.g. DY3DGS_RECORDS=records/mask_seeds make ablation experiment=mask_seeds)", file=sys.stderr)
         return 2
-    _, text = seed_table(args.records, args.metric)
+    _, text = seed_table(args.records, args.metric, args.all_configurations)
     print(text, end="")
     if args.out:
         write_text_atomic(args.out, text)

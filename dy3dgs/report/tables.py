@@ -574,8 +574,10 @@ def _unknown_line(frame) -> list[str]:
             "real recording or our generator's (`data_kind`), and the name is not a synth_* one; rerun them.", ""]
 
 
-def readme(tables: list[Table], figures: list[str], frame, sources, peer_markdown: str) -> str:
-    """results/README.md: how to read the tables, where the records are, every table, the peer table."""
+def readme(tables: list[Table], figures: list[str], frame, sources, peer_markdown: str,
+           superseded: "collate.Superseded | None" = None) -> str:
+    """results/README.md: how to read the tables, where the records are (and which superseded runs were left out),
+    every table, the peer table."""
     lines = [
         "# Results",
         "",
@@ -587,9 +589,12 @@ def readme(tables: list[Table], figures: list[str], frame, sources, peer_markdow
         "",
         _sources_line(frame, sources),
         "",
+        *([superseded.line(), ""] if superseded is not None and superseded.runs else []),
         *_unknown_line(frame),
         "How to read a cell: mean ± sample standard deviation over the runs of one configuration (a row is one "
-        "configuration: its records share a cell hash), with how many runs and whether they are *repeats* (the "
+        "configuration: its records share a cell hash; configurations of one variant that never meet on a "
+        "sequence, such as its runs on the handheld replays, share a row, and the provenance line names every "
+        "commit behind it), with how many runs and whether they are *repeats* (the "
         "same data) or *seeds* (one run per generator seed, different data). `X`: tracking failure (every run of "
         "the cell failed, or its trajectory could not be evaluated); `(k/n X)`: k of the cell's n runs failed, the "
         "mean is over the others and the cell is not ranked; an Avg. over such a cell is no number; `-`: not "
@@ -608,10 +613,12 @@ def readme(tables: list[Table], figures: list[str], frame, sources, peer_markdow
     return "\n".join(lines)
 
 
-def make_tables(sources, out_dir: str | Path, metric: str = "ate_rmse_kf_m", figures: bool = False) -> list[Path]:
+def make_tables(sources, out_dir: str | Path, metric: str = "ate_rmse_kf_m", figures: bool = False,
+                all_configurations: bool = False) -> list[Path]:
     """Write every table (CSV, TeX), the peer table and README.md into `out_dir` from the records of `sources`
     (see build_tables); with `figures` also the PNGs (ATE bars, trajectories of the latest runs whose run folder
-    is on this machine). The text files hold only what the records hold: the same records give the same bytes.
+    is on this machine). Runs of superseded configurations are left out (collate.drop_superseded) unless
+    `all_configurations`. The text files hold only what the records hold: the same records give the same bytes.
     Returns the files written."""
     from dy3dgs.report import peers
 
@@ -622,6 +629,9 @@ def make_tables(sources, out_dir: str | Path, metric: str = "ate_rmse_kf_m", fig
         if (Path(source) / "runs").is_dir():
             written.append(write_runs_csv(source))  # the flat view of a local folder's runs, beside them
     frame = _frame(sources)
+    superseded = None
+    if not all_configurations:
+        frame, superseded = collate.drop_superseded(frame)
     tables = build_tables(sources, metric, frame=frame)
     for table in tables:
         written.append(write_text_atomic(out / f"{table.name}.csv", to_csv(table)))
@@ -637,7 +647,7 @@ def make_tables(sources, out_dir: str | Path, metric: str = "ate_rmse_kf_m", fig
     written.append(write_text_atomic(out / "peers.tex", peers.to_latex(peer_table)))
     figure_paths = _write_figures(frame, out, metric) if figures and len(frame) else []
     written += [out / f for f in figure_paths]
-    text = readme(tables, figure_paths, frame, sources, peers.to_markdown(peer_table))
+    text = readme(tables, figure_paths, frame, sources, peers.to_markdown(peer_table), superseded)
     written.append(write_text_atomic(out / "README.md", text))
     return written
 
@@ -652,6 +662,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="ATE field of the main tables (default: keyframes only, the paper's protocol)")
     parser.add_argument("--figures", action="store_true",
                         help="also draw the PNG figures (not byte-reproducible across machines; not committed)")
+    parser.add_argument("--all-configurations", action="store_true",
+                        help="keep the runs of superseded configurations (same variant and sequence, re-run later "
+                             "from another commit) as columns of their own")
     args = parser.parse_args(argv)
     sources = args.records if args.records else [display_source(COMMITTED_RECORDS)]
     missing = [s for s in sources if not Path(s).exists()]
@@ -659,7 +672,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: records source {missing[0]} does not exist; pass a records folder (config `records_dir`) or "
               "a results/records/*.jsonl file", file=sys.stderr)
         return 2
-    written = make_tables(sources, args.out, metric=args.metric, figures=args.figures)
+    written = make_tables(sources, args.out, metric=args.metric, figures=args.figures,
+                          all_configurations=args.all_configurations)
     print(f"wrote {len(written)} files to {args.out}/ from {', '.join(str(s) for s in sources)}")
     return 0
 
