@@ -16,7 +16,8 @@ from dy3dgs.tracking.bundle_adjustment import local_bundle_adjustment
 from dy3dgs.tracking.config import LocalMapConfig
 from dy3dgs.tracking.point_tracks import TrackSet, render_point_depth
 from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter, unbend
-from dy3dgs.tracking.track_refinement import TrackRefinementConfig, backward_check, refine_from_reference
+from dy3dgs.tracking.track_refinement import (TrackRefinementConfig, backward_check, refine_from_reference,
+                                              refinement_scale)
 from dy3dgs.tracking.two_view import parallax_deg, triangulate
 from dy3dgs.types import Intrinsics, Trajectory
 
@@ -100,7 +101,7 @@ class LocalMap:
         if reference is None:
             return chained
         ref, reference_uv = reference
-        scale = gray_now.shape[1] / self.proc.width
+        scale = refinement_scale(gray_now.shape, self.proc)
         refined, slipped = refine_from_reference(self.kf_gray[ref], gray_now, reference_uv, chained, scale,
                                                  self.refinement, backward=backward)
         refined[slipped] = np.nan
@@ -115,7 +116,7 @@ class LocalMap:
         if reference is None:
             return
         ref, reference_uv = reference
-        scale = gray_now.shape[1] / self.proc.width
+        scale = refinement_scale(gray_now.shape, self.proc)
         failed = backward_check(self.kf_gray[ref], gray_now, reference_uv, self.tracks.positions, scale,
                                 self.refinement)
         self.tracks.drop(~failed)
@@ -143,7 +144,7 @@ class LocalMap:
             return 0
         tracks = self.tracks
         T_cw = invert(T_wc)
-        scale = gray_now.shape[1] / self.proc.width
+        scale = refinement_scale(gray_now.shape, self.proc)
         revived = 0
         for kf in sorted((k for k in tracks.observations if k in self.kf_gray), reverse=True):
             ids, uv_kf = tracks.observations[kf]

@@ -49,21 +49,41 @@ class TrackRefinementConfig:
         return (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, self.iterations, self.epsilon_px)
 
 
-def _to_refinement_px(uv: np.ndarray, scale: float) -> np.ndarray:
+Scale = "float | np.ndarray"  # refinement pixels per processing pixel: one factor, or (2,) per axis (x, y)
+
+
+def refinement_scale(refinement_shape: tuple[int, ...], processing) -> Scale:
+    """Refinement pixels per processing pixel, from the refinement image's (H, W[, ...]) shape and the processing
+    Intrinsics (its width, height): one float where both axes scale alike (a 640x480 frame tracked at 320x240),
+    else (2,) float64 (x, y) - a 16:9 frame tracked at 320x240 scales its rows less than its columns, and one
+    factor from the width would put every track's row off by the difference."""
+    sx = refinement_shape[1] / processing.width
+    sy = refinement_shape[0] / processing.height
+    return sx if abs(sx - sy) <= 1e-9 * sx else np.array([sx, sy])
+
+
+def _distance_px(delta: np.ndarray, scale: Scale) -> np.ndarray:
+    """(m,) lengths in processing pixels of (m, 2) offsets measured in refinement pixels."""
+    if np.ndim(scale) == 0:
+        return np.linalg.norm(delta, axis=1) / scale
+    return np.linalg.norm(delta / scale, axis=1)
+
+
+def _to_refinement_px(uv: np.ndarray, scale: Scale) -> np.ndarray:
     """(n, 2) processing pixels -> (n, 1, 2) float32 refinement pixels, as OpenCV's LK takes them. Pixel-centre
     convention, as Intrinsics.resized: processing pixel u sits at (u + 0.5) * scale - 0.5."""
     return ((uv + 0.5) * scale - 0.5).astype(np.float32).reshape(-1, 1, 2)
 
 
 def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, reference_uv: np.ndarray,
-                          chained_uv: np.ndarray, scale: float, config: TrackRefinementConfig,
+                          chained_uv: np.ndarray, scale: Scale, config: TrackRefinementConfig,
                           measured_out: np.ndarray | None = None, backward: bool = True
                           ) -> tuple[np.ndarray, np.ndarray]:
     """Re-measure tracks against the keyframe they were last observed in.
 
     reference_gray, current_gray: HxW uint8 images at the refinement resolution; reference_uv, chained_uv: (n, 2)
     positions in processing pixels (in the reference keyframe, and where the chained flow put them now);
-    scale: refinement pixels per processing pixel. -> ((n, 2) refined positions in processing pixels, (n,) bool
+    scale: refinement pixels per processing pixel (`refinement_scale`). -> ((n, 2) refined positions in processing pixels, (n,) bool
     slipped). Tracks that could not be measured (out of the image, textureless) keep their chained position;
     `measured_out`, an (n,) bool array when given, is set True where a track was measured and kept; backward=False
     skips the forward-backward check (`backward_check` runs it later)."""
@@ -99,17 +119,17 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
 
 
 def _backward_error(reference_gray: np.ndarray, current_gray: np.ndarray, p0: np.ndarray, p1: np.ndarray,
-                    scale: float, config: TrackRefinementConfig) -> tuple[np.ndarray, np.ndarray]:
+                    scale: Scale, config: TrackRefinementConfig) -> tuple[np.ndarray, np.ndarray]:
     """LK from the (m, 1, 2) current positions p1 back to the reference image, started at the reference positions
     p0 (refinement pixels) -> ((m,) bool measured, (m,) distance from p0 in processing pixels)."""
     back, status, _ = cv2.calcOpticalFlowPyrLK(current_gray, reference_gray, p1, p0.copy(),
                                                winSize=config.window, maxLevel=config.levels,
                                                criteria=config.criteria, flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-    return status.ravel().astype(bool), np.linalg.norm(back.reshape(-1, 2) - p0.reshape(-1, 2), axis=1) / scale
+    return status.ravel().astype(bool), _distance_px(back.reshape(-1, 2) - p0.reshape(-1, 2), scale)
 
 
 def backward_check(reference_gray: np.ndarray, current_gray: np.ndarray, reference_uv: np.ndarray,
-                   current_uv: np.ndarray, scale: float, config: TrackRefinementConfig) -> np.ndarray:
+                   current_uv: np.ndarray, scale: Scale, config: TrackRefinementConfig) -> np.ndarray:
     """(n,) bool: tracks at (n, 2) `current_uv` (processing pixels) that fail the forward-backward check against
     their (n, 2) `reference_uv` in the reference image (NaN rows are not judged). The check
     `refine_from_reference` skips with backward=False, for a keyframe."""

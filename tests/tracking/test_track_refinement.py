@@ -4,7 +4,9 @@ are flagged, and the processing/refinement pixel conventions agree."""
 import cv2
 import numpy as np
 
-from dy3dgs.tracking.track_refinement import TrackRefinementConfig, backward_check, refine_from_reference
+from dy3dgs.tracking.track_refinement import (TrackRefinementConfig, backward_check, refine_from_reference,
+                                              refinement_scale)
+from dy3dgs.types import Intrinsics
 
 
 def _textured(seed: int = 0, size=(240, 320)) -> np.ndarray:
@@ -53,6 +55,27 @@ def test_refinement_at_full_resolution_reports_processing_pixels():
                                              2.0, TrackRefinementConfig())
     assert not slipped.any()
     assert np.abs(refined - truth).max() < 0.05
+
+
+def test_a_frame_of_another_aspect_scales_rows_and_columns_apart():
+    """A 16:9 frame (848x480) tracked at 320x240: columns scale by 2.65, rows by 2. One factor from the width put
+    every refined track's row a third off (a 16:9 walking run went from 0.98 to 8.41 cm)."""
+    proc = Intrinsics(fx=200.0, fy=200.0, cx=160.0, cy=120.0, width=320, height=240)
+    assert refinement_scale((480, 640), proc) == 2.0  # one factor where the axes agree: the old arithmetic
+    scale = refinement_scale((480, 848), proc)
+    assert np.allclose(scale, [848 / 320, 2.0])
+    ref_full = _textured(3, (480, 848))
+    dx_full, dy_full = 5.3, 4.0
+    cur_full = _shifted(ref_full, dx_full, dy_full)
+    uv_ref = _grid()  # processing pixels
+    truth = uv_ref + [dx_full / scale[0], dy_full / scale[1]]
+    chained = truth + [0.4, -0.5]
+    ref8, cur8 = (np.clip(x, 0, 255).astype(np.uint8) for x in (ref_full, cur_full))
+    refined, slipped = refine_from_reference(ref8, cur8, uv_ref, chained, scale, TrackRefinementConfig())
+    assert not slipped.any()
+    assert np.abs(refined - truth).max() < 0.05
+    # the forward-backward check measures its disagreement in processing pixels along each axis too
+    assert not backward_check(ref8, cur8, uv_ref, refined, scale, TrackRefinementConfig()).any()
 
 
 def test_a_track_far_from_its_measured_position_has_slipped():
