@@ -111,8 +111,21 @@ class FlowMask(MaskStrategy):
     def without_leaving(self, mask: np.ndarray, inputs: MaskInputs, min_area_px: int) -> np.ndarray:
         """HxW bool `mask` less the pixels leaving the view (`leaving_view`), with the blobs then smaller than
         `min_area_px` dropped; `mask` itself when `exit_margin_px` is null."""
-        leaving = self.leaving_view(inputs)
-        return mask if leaving is None else clean_mask(mask & ~leaving, 0, 0, min_area_px)
+        if self.exit_margin_px is None:
+            return mask
+        # `leaving_view` judged at the mask's pixels only (the same arithmetic): a mask is a few % of the frame
+        rows, cols = np.nonzero(mask)
+        motion = inputs.flow[rows, cols]
+        if inputs.ego_flow is not None and inputs.ego_valid is not None:
+            motion = np.where(inputs.ego_valid[rows, cols, None], inputs.ego_flow[rows, cols], motion)
+        h, w = mask.shape
+        m = np.float32(self.exit_margin_px)
+        u = cols.astype(np.float32) + motion[:, 0]
+        v = rows.astype(np.float32) + motion[:, 1]
+        leaving = (u < m) | (u > w - 1 - m) | (v < m) | (v > h - 1 - m)
+        kept = mask.copy()
+        kept[rows[leaving], cols[leaving]] = False
+        return clean_mask(kept, 0, 0, min_area_px)
 
     def binarise(self, raw: np.ndarray) -> np.ndarray:
         h, w = raw.shape

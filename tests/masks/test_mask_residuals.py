@@ -156,3 +156,26 @@ def test_a_negative_exit_margin_is_a_config_error():
 
     with pytest.raises(ConfigError, match="mask.exit_margin_px"):
         FlowMask(exit_margin_px=-1)
+
+
+def test_the_exit_cut_at_mask_pixels_equals_the_cut_by_the_whole_view():
+    """`without_leaving` judges only the mask's pixels (the tracker's hot path); it must cut exactly what
+    `leaving_view` over the whole frame says, with ego flow where valid and the observed flow elsewhere."""
+    from dy3dgs.masks.base import MaskInputs
+    from dy3dgs.masks.flow_mask import FlowMask
+
+    rng = np.random.default_rng(4)
+    depth = np.where(rng.random((240, 320)) < 0.7, 2.0, 0.0).astype(np.float32)
+    ego, valid = fast_ego_flow(depth, K, se3_exp(np.array([-0.05, 0.02, 0.0, 0.0, 0.03, 0.0])))
+    flow = (ego + rng.normal(0, 3, ego.shape)).astype(np.float32)
+    mask = np.zeros((240, 320), bool)
+    mask[:, :40] = mask[200:, :] = mask[90:150, 100:220] = True
+    rgb = np.zeros((240, 320, 3), np.uint8)
+    inputs = MaskInputs(rgb, rgb, flow, depth, ego, valid)
+    cue = FlowMask(exit_margin_px=3.0)
+    expected = clean_mask(mask & ~cue.leaving_view(inputs), 0, 0, 50)
+    assert 0 < (mask & cue.leaving_view(inputs)).sum() < mask.sum()  # the case cuts some, not all
+    assert np.array_equal(cue.without_leaving(mask, inputs, 50), expected)
+    no_ego = MaskInputs(rgb, rgb, flow)
+    assert np.array_equal(cue.without_leaving(mask, no_ego, 50),
+                          clean_mask(mask & ~cue.leaving_view(no_ego), 0, 0, 50))
