@@ -87,3 +87,5 @@ track_refinement:           # re-measure the flow-chained tracks against the lat
   epsilon_px: 0.03          # ... or until its step is below this (px at the refinement resolution)
   backward_every_frame: true  # forward-backward check on every frame (false: on keyframes only, where tracks
                             # become BA observations; ~10 % faster, measured 3-8 % worse ATE on all five scenes)
+  exposure_tolerance: 0.05  # a current image brighter or darker than its keyframe by more than this gain (median of
+                            # the tracks' 9x9 patches) is scaled to the keyframe's exposure before LK (null = never)

@@ -26,7 +26,9 @@ class TrackRefinementConfig:
     LK stops after this many iterations per pyramid level, or once its step is below epsilon_px (refinement px);
     backward_every_frame: run the backward check on every frame (False: only on keyframes, where tracks become
     observations for the bundle adjustment and triangulation; in between, a slip that stays within
-    max_correction_px meets only the robust pose solve)."""
+    max_correction_px meets only the robust pose solve); exposure_tolerance: where the current image is brighter
+    or darker than the reference by more than this relative gain (median over the tracks' patches), it is scaled
+    to the reference's exposure before LK, which assumes constant brightness (null = never)."""
 
     enabled: bool = True
     window_px: int = 11
@@ -37,6 +39,7 @@ class TrackRefinementConfig:
     iterations: int = 10
     epsilon_px: float = 0.03
     backward_every_frame: bool = True
+    exposure_tolerance: float | None = 0.05
 
     @property
     def window(self) -> tuple[int, int]:
@@ -69,6 +72,54 @@ def _distance_px(delta: np.ndarray, scale: Scale) -> np.ndarray:
     return np.linalg.norm(delta / scale, axis=1)
 
 
+_MIN_PATCHES = 100  # fewer usable patches give no gain (20 re-found tracks once said +6 %, a brightness no frame had)
+_PATCH_PX = 9  # side of the patches whose mean brightness is compared (px): a few px of track error hardly moves it
+
+
+_last_reference: list = [None, None]  # (a keyframe's image, its patch means): every frame refines against the same one
+
+
+def _patch_means(gray: np.ndarray, uv: np.ndarray, cache: bool = False) -> np.ndarray:
+    """(m,) mean grey level of the `_PATCH_PX` square patch around each (m, 1, 2) refinement-pixel position
+    (positions clipped to the image). cache: keep this image's filtered means for the next call with the very
+    same array (the keyframe the tracks are refined against)."""
+    h, w = gray.shape
+    if cache and _last_reference[0] is gray:
+        means = _last_reference[1]
+    else:
+        means = cv2.boxFilter(gray, cv2.CV_32F, (_PATCH_PX, _PATCH_PX))
+        if cache:
+            _last_reference[:] = [gray, means]
+    centres = np.rint(uv.reshape(-1, 2)).astype(np.int64)
+    return means[np.clip(centres[:, 1], 0, h - 1), np.clip(centres[:, 0], 0, w - 1)]
+
+
+def exposure_gain(reference_gray: np.ndarray, current_gray: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> float:
+    """Brightness of the current image relative to the reference (a gain, 1 = the same exposure): the median
+    ratio of the 9x9 patch means at the tracks' positions p1 (current) and p0 (reference), both (m, 1, 2)
+    refinement pixels, over patches neither dark nor saturated. A median, so a mover or a slipped track does not
+    sway it; 1.0 with fewer than `_MIN_PATCHES` usable patches."""
+    ref, cur = _patch_means(reference_gray, p0, cache=True), _patch_means(current_gray, p1)
+    usable = (ref > 16) & (ref < 240) & (cur > 16) & (cur < 240)
+    if usable.sum() < _MIN_PATCHES:
+        return 1.0
+    return float(np.median(cur[usable] / ref[usable]))
+
+
+def matched_exposure(reference_gray: np.ndarray, current_gray: np.ndarray, p0: np.ndarray, p1: np.ndarray,
+                     tolerance: float | None) -> np.ndarray:
+    """The HxW uint8 current image scaled to the reference's exposure where `exposure_gain` differs from 1 by
+    more than `tolerance` (an auto-exposure step between the keyframe and now), else the image itself. LK's
+    brightness constancy otherwise reads a gain as motion along every edge, and its forward-backward check drops
+    good tracks."""
+    if tolerance is None or len(p0) == 0:
+        return current_gray
+    gain = exposure_gain(reference_gray, current_gray, p0, p1)
+    if abs(gain - 1.0) <= tolerance or gain <= 0:
+        return current_gray
+    return cv2.convertScaleAbs(current_gray, alpha=1.0 / gain)
+
+
 def _to_refinement_px(uv: np.ndarray, scale: Scale) -> np.ndarray:
     """(n, 2) processing pixels -> (n, 1, 2) float32 refinement pixels, as OpenCV's LK takes them. Pixel-centre
     convention, as Intrinsics.resized: processing pixel u sits at (u + 0.5) * scale - 0.5."""
@@ -97,6 +148,7 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
         return refined, slipped
     p0 = _to_refinement_px(reference_uv[finite], scale)
     p1 = _to_refinement_px(chained_uv[finite], scale)
+    current_gray = matched_exposure(reference_gray, current_gray, p0, p1, config.exposure_tolerance)
     p1, status, _ = cv2.calcOpticalFlowPyrLK(reference_gray, current_gray, p0, p1.copy(), winSize=config.window,
                                              maxLevel=config.levels, criteria=config.criteria,
                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
@@ -139,6 +191,7 @@ def backward_check(reference_gray: np.ndarray, current_gray: np.ndarray, referen
         return failed
     p0 = _to_refinement_px(reference_uv[finite], scale)
     p1 = _to_refinement_px(current_uv[finite], scale)
+    current_gray = matched_exposure(reference_gray, current_gray, p0, p1, config.exposure_tolerance)
     measured, error = _backward_error(reference_gray, current_gray, p0, p1, scale, config)
     failed[np.flatnonzero(finite)] = ~measured | (error > config.backward_px)
     return failed

@@ -4,8 +4,8 @@ are flagged, and the processing/refinement pixel conventions agree."""
 import cv2
 import numpy as np
 
-from dy3dgs.tracking.track_refinement import (TrackRefinementConfig, backward_check, refine_from_reference,
-                                              refinement_scale)
+from dy3dgs.tracking.track_refinement import (TrackRefinementConfig, backward_check, exposure_gain,
+                                              refine_from_reference, refinement_scale)
 from dy3dgs.types import Intrinsics
 
 
@@ -120,3 +120,30 @@ def test_the_backward_check_can_be_left_for_the_keyframe():
     assert not slipped_unchecked[4]  # without the check the occluded track passes ...
     failed = backward_check(ref, cur, uv_ref, refined, 1.0, config)
     assert failed[4] and failed.sum() == 1  # ... and the keyframe's own check catches it
+
+
+def test_an_exposure_step_since_the_keyframe_is_undone_before_lk():
+    """Auto exposure brightened the current frame by 15 % since the keyframe. LK assumes constant brightness and
+    reads the gain as motion along the edges; the refinement first scales the frame back to the keyframe's
+    exposure (the median patch ratio at the tracks), so the tracks land where they belong and none is dropped."""
+    ref = np.clip(_textured(5) * 0.7 + 30, 0, 255)
+    dx, dy = 2.2, 1.4
+    cur = np.clip(_shifted(ref, dx, dy) * 1.15, 0, 255).astype(np.uint8)
+    ref = ref.astype(np.uint8)
+    uv_ref = _grid(12)  # 144 tracks: the gain needs at least 100 patches
+    truth = uv_ref + [dx, dy]
+    p0, p1 = (x.astype(np.float32).reshape(-1, 1, 2) for x in (uv_ref, truth))
+    assert abs(exposure_gain(ref, cur, p0, p1) - 1.15) < 0.02
+    on = TrackRefinementConfig()
+    off = TrackRefinementConfig(exposure_tolerance=None)
+    refined, slipped = refine_from_reference(ref, cur, uv_ref, truth + [0.5, -0.4], 1.0, on)
+    assert not slipped.any() and np.abs(refined - truth).max() < 0.2  # 8-bit rounding of the scaled frame
+    blind, blind_slipped = refine_from_reference(ref, cur, uv_ref, truth + [0.5, -0.4], 1.0, off)
+    kept = ~blind_slipped
+    error_blind = np.abs(blind[kept] - truth[kept]).max() if kept.any() else np.inf
+    assert blind_slipped.any() or error_blind > 2 * np.abs(refined - truth).max()
+    # the forward-backward check compares like with like as well
+    assert not backward_check(ref, cur, uv_ref, refined, 1.0, on).any()
+    # within the tolerance the frame is left as it is (no change where the exposure holds)
+    same = np.clip(_shifted(ref.astype(np.float32), dx, dy), 0, 255).astype(np.uint8)
+    assert abs(exposure_gain(ref, same, p0, p1) - 1.0) < 0.02
