@@ -317,8 +317,12 @@ def _trajectory_metrics(gt_traj: Trajectory | None, est: Trajectory, keyframe_ts
 
     empty = {"ate_rmse_m": None, "ate_rmse_kf_m": None, "ate_rmse_sim3_m": None, "rpe_trans_m": None,
              "rpe_rot_deg": None, "ate_alignment": None, "ate_scale": None}
-    if gt_traj is None or len(est) < 3:
+    if gt_traj is None:
         return empty
+    if len(est) < 3:
+        # a run that posed fewer than three frames (DSO lost at the start) cannot be aligned: a failure in the
+        # tables, not a cell without a number
+        return dict(empty, evaluation_error=f"only {len(est)} frames have a pose; an alignment needs 3")
     align = "sim3" if monocular else "se3"
     out = dict(empty, ate_alignment=align)
     try:

@@ -283,8 +283,12 @@ def _number(value) -> float | None:
 
 
 def is_unevaluable(run) -> bool:
-    """An ok run whose trajectory could not be evaluated (`evaluation_error`): a failure in the tables."""
-    return isinstance(run.get("evaluation_error"), str) and bool(run["evaluation_error"])
+    """An ok run whose trajectory could not be evaluated (`evaluation_error`), or that gave fewer than three frames
+    a pose (no alignment exists; records before the pipeline said so carry no error): a failure in the tables."""
+    if isinstance(run.get("evaluation_error"), str) and bool(run["evaluation_error"]):
+        return True
+    tracked = run.get("frames_tracked")
+    return tracked is not None and tracked == tracked and float(tracked) < 3
 
 
 def cells_by_row(frame, key_column: str, metric: str, scale: float = 1.0,

@@ -142,6 +142,22 @@ def test_unevaluable_ok_run_counts_as_failure():
     assert cells[("aaaaaaaaaaaa", "synth_box")].is_missing
 
 
+def test_a_run_that_posed_fewer_than_three_frames_is_a_failure_not_a_blank():
+    """DSO lost at the start of a sequence posed 2 of 150 frames: no alignment, so no ATE. It is a failure ('X'),
+    as the pipeline now records it; an older record without the error still counts as one."""
+    from dy3dgs.pipeline import _trajectory_metrics
+    from dy3dgs.types import Trajectory
+
+    gt = Trajectory(np.arange(10.0), np.tile(np.eye(4), (10, 1, 1)))
+    metrics = _trajectory_metrics(gt, Trajectory(np.arange(2.0), np.tile(np.eye(4), (2, 1, 1))), [], True)
+    assert metrics["ate_rmse_m"] is None and "2 frames" in metrics["evaluation_error"]
+    work = collate.assign_rows(_runs(
+        {"run_id": "a", "cell_hash": "aaaaaaaaaaaa-0", "variant_mask": "fused", "ate_rmse_m": None,
+         "frames_tracked": 2},
+    ))
+    assert collate.cells_by_row(work, "column", "ate_rmse_m")[("aaaaaaaaaaaa", "synth_walking")].is_failure
+
+
 def test_provenance_marks_dirty_checkouts():
     frame = pd.DataFrame({"config_hash": ["a", "b"], "provenance.git_commit": ["c" * 40, "c" * 40],
                           "provenance.dirty": [True, False], "provenance.device": ["cpu", "cpu"],
