@@ -62,7 +62,9 @@ rolling_shutter_s: 0.0      # the camera's top-to-bottom readout time (s; 0 = gl
                             # and in bundle adjustment (dy3dgs/tracking/rolling_shutter.py). A camera property,
                             # like its calibration. Off: 0.02 (the generator's readout) helps smooth scenes (box
                             # 1.01 -> 0.83 cm on the tuning seeds) but loses on walking and every handheld replay
-                            # (results/rolling_shutter.md)
+                            # (results/rolling_shutter.md). KNOWN FAULT: told a readout close to the frame interval
+                            # (0.028-0.033 s at 30 Hz) tracking breaks (box tuning seed 10: 7-22 cm, frames lost,
+                            # maps rebuilt; results/rolling_shutter_long_readout.md); leave it at 0 for such cameras
 rolling_shutter_estimate: sensor # sensor | always | never: solve each frame's bending (rotation over its
                             # readout) with its pose from the map tracks and unbend keyframe observations in BA
                             # with it; needs no readout time (a rolling_shutter_s above takes its place).
