@@ -100,12 +100,18 @@ class FlowMask(MaskStrategy):
         if self.exit_margin_px is None:
             return None
         h, w = inputs.flow.shape[:2]
-        motion = inputs.flow
+        rows, cols = np.divmod(np.arange(h * w), w)
+        return self._leaving_at(inputs, rows, cols).reshape(h, w)
+
+    def _leaving_at(self, inputs: MaskInputs, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """(n,) bool: do the frame t-1 pixels at (n,) `rows`, `cols` leave the view (`leaving_view`'s test)?"""
+        h, w = inputs.flow.shape[:2]
+        motion = inputs.flow[rows, cols]
         if inputs.ego_flow is not None and inputs.ego_valid is not None:
-            motion = np.where(inputs.ego_valid[..., None], inputs.ego_flow, inputs.flow)
+            motion = np.where(inputs.ego_valid[rows, cols, None], inputs.ego_flow[rows, cols], motion)
         m = np.float32(self.exit_margin_px)
-        u = np.arange(w, dtype=np.float32)[None, :] + motion[..., 0]
-        v = np.arange(h, dtype=np.float32)[:, None] + motion[..., 1]
+        u = cols.astype(np.float32) + motion[:, 0]
+        v = rows.astype(np.float32) + motion[:, 1]
         return (u < m) | (u > w - 1 - m) | (v < m) | (v > h - 1 - m)
 
     def without_leaving(self, mask: np.ndarray, inputs: MaskInputs, min_area_px: int) -> np.ndarray:
@@ -113,16 +119,9 @@ class FlowMask(MaskStrategy):
         `min_area_px` dropped; `mask` itself when `exit_margin_px` is null."""
         if self.exit_margin_px is None:
             return mask
-        # `leaving_view` judged at the mask's pixels only (the same arithmetic): a mask is a few % of the frame
+        # judged at the mask's pixels only: a mask is a few % of the frame
         rows, cols = np.nonzero(mask)
-        motion = inputs.flow[rows, cols]
-        if inputs.ego_flow is not None and inputs.ego_valid is not None:
-            motion = np.where(inputs.ego_valid[rows, cols, None], inputs.ego_flow[rows, cols], motion)
-        h, w = mask.shape
-        m = np.float32(self.exit_margin_px)
-        u = cols.astype(np.float32) + motion[:, 0]
-        v = rows.astype(np.float32) + motion[:, 1]
-        leaving = (u < m) | (u > w - 1 - m) | (v < m) | (v > h - 1 - m)
+        leaving = self._leaving_at(inputs, rows, cols)
         kept = mask.copy()
         kept[rows[leaving], cols[leaving]] = False
         return clean_mask(kept, 0, 0, min_area_px)
