@@ -18,13 +18,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
-import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench_runs import ROOT, bench_metrics, sim3_ate_cm
+
 HANDHELD = "../shared/data/real/handheld_trajectory/groundtruth.txt"
 SCENES = {"walking": ["seq=synth_walking"], "box": ["seq=synth_box"],
           "handheld box": ["seq=synth_box", f"+seq.knobs.trajectory={HANDHELD}"]}
@@ -43,16 +42,9 @@ EXPOSURE_FAULTS = ("generator default", "auto exposure: 1 step/s of 0.1 log gain
 
 def run_once(method: str, seed: int, extra: list[str], out: Path) -> dict:
     """One bench.py run -> {"ate_cm": Sim(3) ATE in cm or None (failed), "tracked": frames with a pose}."""
-    command = [sys.executable, "bench.py", f"method={method}", f"seq.seed={seed}", "seq.frames=300",
-               "mapping.enabled=false", "save_figures=false", f"hydra.run.dir={out}",
-               f"records_dir={out.parent / 'records'}", *extra]
-    subprocess.run(command, cwd=ROOT, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    metrics_path = out / "metrics.json"
-    if not metrics_path.exists():
-        return {"ate_cm": None, "tracked": None}
-    metrics = json.loads(metrics_path.read_text())
-    ate = metrics.get("ate_rmse_sim3_m") or metrics.get("ate_rmse_m")
-    return {"ate_cm": None if ate is None else 100.0 * ate, "tracked": metrics.get("frames_tracked")}
+    metrics = bench_metrics([f"method={method}", f"seq.seed={seed}", "seq.frames=300", "mapping.enabled=false",
+                             "save_figures=false", *extra], out)
+    return {"ate_cm": sim3_ate_cm(metrics), "tracked": metrics.get("frames_tracked")}
 
 
 def plan(seeds: list[int], with_dso: bool) -> list[dict]:

@@ -13,14 +13,12 @@ markdown table of Sim(3) ATE (cm).
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench_runs import ROOT, bench_metrics, sim3_ate_cm
+
 HANDHELD = "../shared/data/real/handheld_trajectory/groundtruth.txt"
 SHUTTERS = {"rolling (20 ms, default)": [], "rolling, ours corrected": ["tracking.rolling_shutter_s=0.02"],
             "global": ["+seq.knobs.rolling_shutter_s=0"]}
@@ -30,16 +28,9 @@ PATHS = {"box (smooth path)": [], "box (real handheld path)": [f"+seq.knobs.traj
 def run_ate_cm(method: str, seed: int, extra: list[str], work: Path) -> tuple[float | None, int | None]:
     """One bench.py run -> (Sim(3) ATE in cm or None when it failed, frames tracked)."""
     out = work / f"run{len(list(work.glob('run*')))}"
-    command = [sys.executable, "bench.py", f"method={method}", "seq=synth_box", f"seq.seed={seed}",
-               "seq.frames=300", "mapping.enabled=false", "save_figures=false",
-               f"hydra.run.dir={out}", f"records_dir={work / 'records'}", *extra]
-    subprocess.run(command, cwd=ROOT, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    metrics_path = out / "metrics.json"
-    if not metrics_path.exists():
-        return None, None
-    metrics = json.loads(metrics_path.read_text())
-    ate = metrics.get("ate_rmse_sim3_m") or metrics.get("ate_rmse_m")
-    return (100 * ate if ate is not None else None), metrics.get("frames_tracked")
+    metrics = bench_metrics([f"method={method}", "seq=synth_box", f"seq.seed={seed}", "seq.frames=300",
+                             "mapping.enabled=false", "save_figures=false", *extra], out)
+    return sim3_ate_cm(metrics), metrics.get("frames_tracked")
 
 
 def main() -> None:

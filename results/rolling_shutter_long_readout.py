@@ -11,24 +11,18 @@ the default). Told 0.02 s of the generator's 0.02 s, the correction helps; told 
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench_runs import ROOT, bench_metrics
 CASES = [(0.02, 0.0), (0.02, 0.02), (0.02, 0.033), (0.033, 0.0), (0.033, 0.02), (0.033, 0.028), (0.033, 0.033)]
 
 
 def run(seed: int, generator_s: float, told_s: float, out: Path) -> dict:
     """One bench.py run -> its metrics.json (empty when it wrote none)."""
-    command = [sys.executable, "bench.py", "seq=synth_box", f"seq.seed={seed}", "seq.frames=300",
-               "mapping.enabled=false", "save_figures=false", f"+seq.knobs.rolling_shutter_s={generator_s}",
-               f"tracking.rolling_shutter_s={told_s}", f"hydra.run.dir={out}", f"records_dir={out.parent / 'rec'}"]
-    subprocess.run(command, cwd=ROOT, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    path = out / "metrics.json"
-    return json.loads(path.read_text()) if path.exists() else {}
+    return bench_metrics(["seq=synth_box", f"seq.seed={seed}", "seq.frames=300", "mapping.enabled=false",
+                          "save_figures=false", f"+seq.knobs.rolling_shutter_s={generator_s}",
+                          f"tracking.rolling_shutter_s={told_s}"], out)
 
 
 def main() -> None:
