@@ -77,8 +77,6 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
     obs_slot = np.array([pose_slot.get(f, -1) for f in frames])[frame_index]
     T_cw0 = {f: invert(poses_wc[f]) for f in frames}
     T_cw_stack = np.stack([T_cw0[f] for f in frames])
-    R_obs0 = T_cw_stack[frame_index, :3, :3]
-    t_obs0 = T_cw_stack[frame_index, :3, 3]
     n_pose, n_pts, n_obs = len(free), len(multi), len(obs_f)
     x0 = np.concatenate([np.zeros(6 * n_pose), xyz[multi].ravel()])
     if anchors is not None and anchor_px_per_m > 0:
@@ -90,18 +88,31 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
         anchor_xyz, anchor_w = np.zeros((len(multi), 3)), np.zeros(len(multi))
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
 
+    # observations come grouped by keyframe (frames in order), so each pose's are one contiguous block, and
+    # a pose's rotation and translation are composed once per keyframe, not once per observation
+    moving = np.nonzero(obs_slot >= 0)[0]
+    slot_starts = np.searchsorted(obs_slot[moving], np.arange(n_pose + 1)) if n_pose else np.zeros(1, np.int64)
+    frame_of_slot = np.searchsorted(np.array(frames), np.array(free, dtype=np.array(frames).dtype))
+    R_frame0, t_frame0 = T_cw_stack[:, :3, :3], T_cw_stack[:, :3, 3]
+    # per-point sums run over the observations sorted by point (every point has two or more of them)
+    by_point = np.argsort(point_index, kind="stable")
+    point_starts = np.flatnonzero(np.r_[True, np.diff(point_index[by_point]) != 0])
+    # where each moving observation's 6x3 coupling block goes in the flattened (pose, 6, point, 3) layout
+    slot_m, pidx_m = obs_slot[moving], point_index[moving]
+    coupling_at = (((slot_m[:, None, None] * 6 + np.arange(6)[None, :, None]) * n_pts + pidx_m[:, None, None]) * 3
+                   + np.arange(3)[None, None, :]).ravel()
+
     def unpack(x):
         deltas = x[: 6 * n_pose].reshape(n_pose, 6)
         pts = x[6 * n_pose:].reshape(n_pts, 3)
         incs = np.stack([se3_exp(d) for d in deltas]) if n_pose else np.zeros((0, 4, 4))
-        R = R_obs0.copy()
-        t = t_obs0.copy()
-        moving = obs_slot >= 0
-        if moving.any():
-            inc = incs[obs_slot[moving]]
-            R[moving] = inc[:, :3, :3] @ R_obs0[moving]
-            t[moving] = np.einsum("nij,nj->ni", inc[:, :3, :3], t_obs0[moving]) + inc[:, :3, 3]
-        Y = np.einsum("nij,nj->ni", R, pts[point_index]) + t
+        R_frame, t_frame = R_frame0.copy(), t_frame0.copy()
+        if n_pose:
+            R_frame[frame_of_slot] = incs[:, :3, :3] @ R_frame0[frame_of_slot]
+            t_frame[frame_of_slot] = (np.einsum("nij,nj->ni", incs[:, :3, :3], t_frame0[frame_of_slot])
+                                      + incs[:, :3, 3])
+        R = R_frame[frame_index]
+        Y = (R @ pts[point_index][:, :, None])[:, :, 0] + t_frame[frame_index]
         return R, Y, incs
 
     def residuals(x):
@@ -110,8 +121,6 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
         u = fx * Y[:, 0] / z + cx
         v = fy * Y[:, 1] / z + cy
         return np.stack([u - obs_uv[:, 0], v - obs_uv[:, 1]], axis=1).ravel()
-
-    moving = np.nonzero(obs_slot >= 0)[0]
 
     def jacobian_blocks(x):
         """Per-observation Jacobian blocks: (n_obs, 2, 3) w.r.t. the point, (n_moving, 2, 6) w.r.t. the pose."""
@@ -122,15 +131,14 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
         duv_dY[:, 0, 2] = -fx * X / z**2
         duv_dY[:, 1, 1] = fy / z
         duv_dY[:, 1, 2] = -fy * Yy / z**2
-        Ym = Y[moving]
-        dY_dd = np.zeros((len(moving), 3, 6))
-        dY_dd[:, :, :3] = np.eye(3)
-        skew = np.zeros((len(moving), 3, 3))
-        skew[:, 0, 1], skew[:, 0, 2] = -Ym[:, 2], Ym[:, 1]
-        skew[:, 1, 0], skew[:, 1, 2] = Ym[:, 2], -Ym[:, 0]
-        skew[:, 2, 0], skew[:, 2, 1] = -Ym[:, 1], Ym[:, 0]
-        dY_dd[:, :, 3:] = -skew
-        return duv_dY @ R, duv_dY[moving] @ dY_dd
+        # d(Y)/d(delta) = [I | -skew(Y)], so the pose block is [duv_dY | -duv_dY skew(Y)]
+        Ym, D = Y[moving], duv_dY[moving]
+        Js = np.empty((len(moving), 2, 6))
+        Js[:, :, :3] = D
+        Js[:, :, 3] = D[:, :, 2] * Ym[:, 1, None] - D[:, :, 1] * Ym[:, 2, None]
+        Js[:, :, 4] = D[:, :, 0] * Ym[:, 2, None] - D[:, :, 2] * Ym[:, 0, None]
+        Js[:, :, 5] = D[:, :, 1] * Ym[:, 0, None] - D[:, :, 0] * Ym[:, 1, None]
+        return duv_dY @ R, Js
 
     def robust_cost(r, x):
         e = np.abs(r)
@@ -146,8 +154,8 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
         w = np.where(e <= huber_px, 1.0, huber_px / np.maximum(e, 1e-12))
         rr = r.reshape(n_obs, 2)
         WJp = Jp * w[:, :, None]
-        C = _sum_by(point_index, WJp.transpose(0, 2, 1) @ Jp, n_pts)
-        gp = _sum_by(point_index, (WJp.transpose(0, 2, 1) @ rr[:, :, None])[:, :, 0], n_pts)
+        C = np.add.reduceat((WJp.transpose(0, 2, 1) @ Jp)[by_point], point_starts, axis=0)
+        gp = np.add.reduceat((WJp.transpose(0, 2, 1) @ rr[:, :, None])[by_point, :, 0], point_starts, axis=0)
         w2 = anchor_w**2
         C += w2[:, None, None] * np.eye(3)
         gp += w2[:, None] * (x[6 * n_pose:].reshape(n_pts, 3) - anchor_xyz)
@@ -156,15 +164,20 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
         if not n_pose:
             return -(C_inv @ gp[:, :, None])[:, :, 0].ravel()
         WJs = Js * w[moving][:, :, None]
-        slot, pidx = obs_slot[moving], point_index[moving]
-        A = _sum_by(slot, WJs.transpose(0, 2, 1) @ Js, n_pose)
-        gs = _sum_by(slot, (WJs.transpose(0, 2, 1) @ rr[moving][:, :, None])[:, :, 0], n_pose)
-        B = np.zeros((n_pose, n_pts, 6, 3))
-        B[slot, pidx] = WJs.transpose(0, 2, 1) @ Jp[moving]
-        BC = B @ C_inv[None]
-        # S[a, i, b, j] = -sum_n BC[a, n, i, :] . B[b, n, j, :], as one matrix product
-        BC2 = BC.transpose(0, 2, 1, 3).reshape(6 * n_pose, 3 * n_pts)
-        B2 = B.transpose(0, 2, 1, 3).reshape(6 * n_pose, 3 * n_pts)
+        # each pose's observations are one block: its 6x6 normal block is one matrix product
+        A = np.stack([WJs[a:b].reshape(-1, 6).T @ Js[a:b].reshape(-1, 6)
+                      for a, b in zip(slot_starts[:-1], slot_starts[1:])])
+        gs = np.stack([WJs[a:b].reshape(-1, 6).T @ rr[moving[a:b]].ravel()
+                       for a, b in zip(slot_starts[:-1], slot_starts[1:])])
+        # pose-point coupling blocks B (6x3 per observation), laid out (pose, 6, point, 3) so that the Schur
+        # complement S = A - B C^-1 B^T is one matrix product of reshaped views
+        Bn = WJs.transpose(0, 2, 1) @ Jp[moving]
+        B2 = np.zeros(n_pose * 6 * n_pts * 3)
+        BC2 = np.zeros(n_pose * 6 * n_pts * 3)
+        B2[coupling_at] = Bn.ravel()
+        BC2[coupling_at] = (Bn @ C_inv[pidx_m]).ravel()
+        B2 = B2.reshape(6 * n_pose, 3 * n_pts)
+        BC2 = BC2.reshape(6 * n_pose, 3 * n_pts)
         S = -(BC2 @ B2.T).reshape(n_pose, 6, n_pose, 6)
         for i in range(n_pose):
             S[i, :, i, :] += A[i] + damping * np.diag(np.diag(A[i])) + 1e-9 * np.eye(6)
