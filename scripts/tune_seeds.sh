@@ -7,7 +7,8 @@
 #
 # Runs already summarised are skipped, so an interrupted set resumes. Monocular, mapping off, 300 frames: what
 # the peer table runs. TUNE_DIR overrides the output folder, PYTHON the interpreter, TUNE_FRAMES the frame count (150
-# renders the same camera path at twice the speed per frame: a faster camera).
+# renders the same camera path at twice the speed per frame: a faster camera), TUNE_SCENES and TUNE_HANDHELD the scenes
+# (default: all five, and the walking, balloon and box replays; TUNE_HANDHELD= for none).
 set -euo pipefail
 [ $# -ge 1 ] || { echo "usage: $0 NAME [key=value ...]" >&2; exit 2; }
 name=$1; shift
@@ -18,9 +19,9 @@ frames=${TUNE_FRAMES:-300}
 mkdir -p "$out"
 handheld=../shared/data/real/handheld_trajectory/groundtruth.txt
 {
-  for scene in walking balloon box static_camera_person static; do for seed in 10 11 12 13; do
+  for scene in ${TUNE_SCENES-walking balloon box static_camera_person static}; do for seed in 10 11 12 13; do
     echo "$scene $seed plain"; done; done
-  for scene in walking balloon box; do for seed in 10 11; do echo "$scene $seed handheld"; done; done
+  for scene in ${TUNE_HANDHELD-walking balloon box}; do for seed in 10 11; do echo "$scene $seed handheld"; done; done
 } | while read -r scene seed kind; do
   tag=$scene; extra=()
   if [ "$kind" = handheld ]; then tag=hh_$scene; extra=("+seq.knobs.trajectory=$handheld"); fi

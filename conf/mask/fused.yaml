@@ -21,6 +21,11 @@ texture_percentile: 50 # flow evidence weighs fully at this percentile of the fr
 depth_gate_rel: 0.25   # unsnapped observed depth (a network's): drop object pixels farther than the object by this fraction (0 = off)
 depth_gate_per_object: true  # ... each K-means object of a connected region against its own depth (false: the region
                        # as one, which cut a walker touching a nearer ball away whole; results/mask_exit_margin.md)
+texture_tempered_flow: network  # temper each object's flow evidence by its mean texture weight (plain walls,
+                       # ceilings): never | network (the depth cue works from a network's depth) | always
+split_by_region: network  # cut K-means objects along the connected candidate regions: never | network | always
+                       # (network only: with the flow cue alone, or a sensor's depth, it moved ATE either way on the
+                       # tuning seeds and cost 4 cm on one; results/mask_region_objects.md)
 flow: {}               # options of the flow cue (conf/mask/flow.yaml keys)
 depth: {}              # options of the depth cue (conf/mask/depth.yaml keys)
 seed: 0                # candidate subsampling and K-means initialisation, added to the run's seed (seed + repeat)

@@ -6,9 +6,16 @@
    parts are candidates too.
 2. Objects. K-means over C with per-pixel features (u/W, v/H, inverse depth scaled to [0, 1] when depth is known,
    log residual / its spread), each weighted; k in 1..`max_objects` is chosen by the silhouette score on a
-   subsample unless `objects` fixes it (k = 1 when no split reaches a silhouette of 0.5).
+   subsample unless `objects` fixes it (k = 1 when no split reaches a silhouette of 0.5). With
+   `split_by_region`, candidate regions that do not touch are never one object: a K-means cluster is cut along
+   the connected regions of C (k = 1 had put a person, a strip of flow noise on the plain ceiling and another on
+   a white wall into one object, which then took the person's verdict: generated walking scene, tuning seed 10,
+   far-off false positives 14 % of the true mask's area, 3 % when split).
 3. Posterior per object o: the evidence is the fraction f_o of its pixels that F_m marks (each pixel weighted
-   by its texture, since flow in a plain area is interpolated and tells nothing) and d_o that D_m marks. Likelihood models (why: a moving object has most of its pixels flagged by a cue that sees its motion,
+   by its texture, since flow in a plain area is interpolated and tells nothing) and d_o that D_m marks. The
+   weighting normalises within the object, so an object made only of plain pixels still shows a full fraction:
+   with `texture_tempered_flow` its flow likelihood ratio below is raised to the power of its mean texture
+   weight (in [0.05, 1]), the share of its evidence that was measured rather than interpolated. Likelihood models (why: a moving object has most of its pixels flagged by a cue that sees its motion,
    a false candidate blob few; neighbouring pixels are strongly correlated, so a per-pixel Bernoulli product
    would be absurdly over-confident, a density on the *fraction* is not; and each cue is blind to one kind of
    motion - depth consistency to motion across the view, the flow residual to motion along the viewing ray -
@@ -93,11 +100,15 @@ def beta_likelihood_ratio(fraction: np.ndarray, sharpness: float, static_sharpne
 def object_posterior(flow_fraction: np.ndarray, depth_fraction: np.ndarray | None, prior: float | np.ndarray,
                      flow_sharpness: float, depth_sharpness: float, flow_miss: float = 0.0,
                      depth_miss: float = 0.0, flow_static_sharpness: float | None = None,
-                     depth_static_sharpness: float | None = None) -> np.ndarray:
+                     depth_static_sharpness: float | None = None,
+                     flow_power: np.ndarray | None = None) -> np.ndarray:
     """(n_objects,) fractions of F_m and D_m pixels per object -> (n_objects,) P(M=1 | D_m, F_m).
-    The static sharpness b defaults to the moving one a (the symmetric model)."""
+    The static sharpness b defaults to the moving one a (the symmetric model). flow_power: (n_objects,) exponents
+    in (0, 1] tempering the flow cue's likelihood ratio (how much of its evidence counts), None = 1."""
     ratio = beta_likelihood_ratio(flow_fraction, flow_sharpness, flow_static_sharpness or flow_sharpness,
                                   flow_miss)
+    if flow_power is not None:
+        ratio = ratio ** np.clip(flow_power, 0.0, 1.0)
     if depth_fraction is not None:
         ratio = ratio * beta_likelihood_ratio(depth_fraction, depth_sharpness,
                                               depth_static_sharpness or depth_sharpness, depth_miss)
@@ -146,6 +157,9 @@ def fill_holes(mask: np.ndarray) -> np.ndarray:
     return mask | holes
 
 
+WHEN = ("never", "network", "always")  # when an option applies: "network" = the depth cue works from a network
+
+
 @register("mask", "fused")
 class FusedMask(MaskStrategy):
     """Bayesian fusion of the flow and depth masks per K-means object (the paper's Dynamic Mask Fusion).
@@ -164,6 +178,9 @@ class FusedMask(MaskStrategy):
     network_segment_overlap: the same when the depth is a network's (step 4);
     depth_gate_rel: where the mask was not snapped but an observed depth exists (a network's, or a sensor's too
         sparse to segment), drop object pixels farther than the object by this fraction (0 = off);
+    texture_tempered_flow: temper each object's flow likelihood ratio by its mean texture weight (step 3), one of
+        WHEN: "never", "network" (where the depth cue works from a network's depth), "always";
+    split_by_region: cut K-means objects along the connected regions of the candidates (step 2), one of WHEN;
     depth_gate_per_object: gate each K-means object of a connected region against its own depth (False: the
         region as one, which cuts the farther of two touching movers away);
     halo_px: without a dense depth to snap to, shrink the mask by this many pixels instead (the flow's halo);
@@ -181,6 +198,7 @@ class FusedMask(MaskStrategy):
                  segment_overlap: float = 0.5, halo_px: int = 4, texture_percentile: float | None = 50.0,
                  network_segment_overlap: float = 0.0,
                  depth_gate_rel: float = 0.25, depth_gate_per_object: bool = True,
+                 texture_tempered_flow: str = "network", split_by_region: str = "network",
                  flow: dict | None = None, depth: dict | None = None, seed: int = 0) -> None:
         if not 0.0 < threshold < 1.0:
             raise ConfigError(f"mask.threshold={threshold} must be in (0, 1) (the paper uses 0.95)")
@@ -213,6 +231,10 @@ class FusedMask(MaskStrategy):
             raise ConfigError(f"mask.depth_gate_rel={depth_gate_rel} must be >= 0 (0 = no depth gate)")
         self.depth_gate_rel = float(depth_gate_rel)
         self.depth_gate_per_object = bool(depth_gate_per_object)
+        for key, value in (("texture_tempered_flow", texture_tempered_flow), ("split_by_region", split_by_region)):
+            if value not in WHEN:
+                raise ConfigError(f"mask.{key}={value!r} must be one of {WHEN} (conf/mask/fused.yaml)")
+        self.texture_tempered_flow, self.split_by_region = texture_tempered_flow, split_by_region
         self._texture_cache: tuple[np.ndarray, np.ndarray] | None = None  # (image, its weights), the last one
         self.flow_cue = FlowMask(**(flow or {}))
         self.depth_cue = DepthMask(**(depth or {}))
@@ -222,6 +244,10 @@ class FusedMask(MaskStrategy):
     def attach_depth_source(self, source) -> None:
         """Hand the depth cue a network depth source (`DepthMask.attach_depth_source`)."""
         self.depth_cue.attach_depth_source(source)
+
+    def _applies(self, when: str) -> bool:
+        """Whether an option set to `when` (one of WHEN) applies in this run."""
+        return when == "always" or (when == "network" and self.depth_cue.depth_source is not None)
 
     def choose_k(self, features: np.ndarray) -> int:
         """Number of K-means objects: `objects` when configured, else the k in 2..max_objects with the best
@@ -269,6 +295,13 @@ class FusedMask(MaskStrategy):
         k = self.choose_k(features[pick])
         _, centres = kmeans(features[pick], k, self.seed)
         labels = (((features[:, None, :] - centres[None, :, :]) ** 2).sum(-1)).argmin(axis=1)
+        if self._applies(self.split_by_region):
+            # candidate regions that do not touch are different objects, whatever K-means grouped: a strip of
+            # flow noise on a plain ceiling must not share the verdict of the person below it
+            _, region = cv2.connectedComponents(candidates[sub].astype(np.uint8), connectivity=8)
+            _, labels = np.unique(region[rows, cols].astype(np.int64) * k + labels, return_inverse=True)
+            labels = labels.ravel()
+            k = int(labels.max()) + 1
         n = np.bincount(labels, minlength=k).astype(np.float64)
         # the flow cue's evidence is weighed by texture: in a plain area the flow is interpolated from the
         # edges around it and its residual says nothing either way (a pushed box's plain faces would otherwise
@@ -280,9 +313,15 @@ class FusedMask(MaskStrategy):
         if depth_mask is not None:
             d_frac = np.bincount(labels, weights=depth_mask[sub][rows, cols], minlength=k) / np.maximum(n, 1)
         prior = self._temporal_prior(inputs, labels, rows, cols, n, sub)
+        flow_power = None
+        if self._applies(self.texture_tempered_flow):
+            # an object of plain pixels carries little flow evidence however many of them the cue flags (a
+            # ceiling or a white wall: the flow there is interpolated): its flow likelihood ratio is tempered
+            # by the object's mean texture weight, the share of its pixels whose flow was measured
+            flow_power = np.bincount(labels, weights=weight, minlength=k) / np.maximum(n, 1)
         posterior = object_posterior(f_frac, d_frac, prior, self.flow_sharpness, self.depth_sharpness,
                                      self.flow_miss, self.depth_miss, self.flow_static_sharpness,
-                                     self.depth_static_sharpness)
+                                     self.depth_static_sharpness, flow_power)
         accepted = (posterior > self.threshold) & (n >= min_object_px)
         hs, ws = candidates[sub].shape
         prob_sub = np.zeros((hs, ws), np.float32)

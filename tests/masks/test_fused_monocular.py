@@ -102,7 +102,8 @@ def test_texture_weights_plain_areas_down_and_can_be_switched_off():
     assert (FusedMask(texture_percentile=None)._texture_weight(rgb) == 1).all()
 
 
-@pytest.mark.parametrize("options", [{"stay": 0.4}, {"stay": 1.0}, {"texture_percentile": 0}, {"texture_percentile": 101}])
+@pytest.mark.parametrize("options", [{"stay": 0.4}, {"stay": 1.0}, {"texture_percentile": 0}, {"texture_percentile": 101},
+                                     {"split_by_region": "yes"}, {"texture_tempered_flow": True}])
 def test_bad_temporal_or_texture_options_are_config_errors(options):
     with pytest.raises(ConfigError, match="mask."):
         build("mask", {"name": "fused", **options})
@@ -168,3 +169,45 @@ def test_the_fused_mask_cuts_pixels_leaving_the_view_but_the_pose_still_avoids_t
     assert cut.mask[105:135, 155:185].mean() > 0.9
     assert cut.mask[:, :8].mean() < 0.01 < 0.5 < kept.mask[:, :8].mean()
     assert cut.unsafe_for_pose[:, :8].mean() > 0.5
+
+
+def plain_strip_with_flow_noise(inputs: MaskInputs, truth: np.ndarray) -> MaskInputs:
+    """The scene pair with a plain grey strip painted along the top of frame t-1, where the flow is given a
+    3 px jitter that no camera motion explains: what DIS does on a textureless ceiling."""
+    rgb0, flow = inputs.rgb0.copy(), inputs.flow.copy()
+    strip = np.zeros(truth.shape, bool)
+    strip[2:40, 10:-10] = True
+    assert not (strip & truth).any()
+    rgb0[strip] = 128
+    jitter = np.random.default_rng(0).normal(0.0, 3.0, (int(strip.sum()), 2)).astype(np.float32)
+    flow[strip] += jitter
+    return replace(inputs, rgb0=rgb0, flow=flow, depth0_from_map=True)
+
+
+def test_a_plain_strip_of_flow_noise_is_its_own_object_and_is_not_judged_moving(scene_pair):
+    """A textureless strip whose flow is noise, apart from the moving sphere. Cut into its own object by the
+    connected candidate regions and with its flow evidence tempered by its texture, it is left out and the sphere
+    kept; judged together with the sphere (one K-means object) it shares the sphere's verdict."""
+    inputs, truth = scene_pair
+    noisy = plain_strip_with_flow_noise(inputs, truth)
+    top = np.zeros(truth.shape, bool)
+    top[:42] = True
+    split = FusedMask(split_by_region="always", texture_tempered_flow="always", objects=1)(noisy)
+    assert not (split.mask & top).any()
+    assert mask_scores(split.mask, truth).iou > 0.6
+    assert (split.pose_exclude & top).any()  # the pose still keeps away from what the flow cue flagged
+    merged = FusedMask(objects=1, split_by_region="never", texture_tempered_flow="never")(noisy)
+    assert (merged.mask & top).sum() > 100
+
+
+def test_the_region_and_texture_options_apply_by_default_only_with_a_network_depth():
+    class NetworkSource:
+        def reference_for(self, depth):
+            return None
+
+    fused = FusedMask()
+    assert not fused._applies(fused.split_by_region) and not fused._applies(fused.texture_tempered_flow)
+    fused.attach_depth_source(NetworkSource())
+    assert fused._applies(fused.split_by_region) and fused._applies(fused.texture_tempered_flow)
+    assert FusedMask(split_by_region="always")._applies("always")
+    assert not FusedMask()._applies("never")
