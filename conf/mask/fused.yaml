@@ -23,6 +23,7 @@ depth_gate_per_object: true  # ... each K-means object of a connected region aga
                        # as one, which cut a walker touching a nearer ball away whole; results/mask_exit_margin.md)
 texture_tempered_flow: network  # temper each object's flow evidence by its mean texture weight (plain walls,
                        # ceilings): never | network (the depth cue works from a network's depth) | always
+depth_gate_spares_depth_cue: true  # the depth gate never cuts pixels both cues flag (a farther person touching a nearer one)
 split_by_region: network  # cut K-means objects along the connected candidate regions: never | network | always
                        # (network only: with the flow cue alone, or a sensor's depth, it moved ATE either way on the
                        # tuning seeds and cost 4 cm on one; results/mask_region_objects.md)

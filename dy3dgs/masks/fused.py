@@ -55,7 +55,11 @@
    pixels farther than its own depth by more than `depth_gate_rel` (`_gate_by_depth`; an object is a K-means
    object within a connected region, so two movers that touch in the image keep their own depths): the wall in its halo and between a walker's legs, which blurred edges
    do not cut but a median depth does (tuning seeds 10-11, 150 frames, IoU walking / balloon / box
-   0.607 / 0.705 / 0.665 -> 0.668 / 0.720 / 0.688 at 0.25; 0.15 took balloon down to 0.693).
+   0.607 / 0.705 / 0.665 -> 0.668 / 0.720 / 0.688 at 0.25; 0.15 took balloon down to 0.693). The gate never
+   cuts a pixel that both cues flag (`depth_gate_spares_depth_cue`): a second, farther person whose candidates
+   touch the nearer one's is one K-means object with it, and was cut away whole although the flow and the depth
+   cue both saw it (tuning seeds 10-13, 150 frames: IoU walking / balloon / box 0.778 / 0.797 / 0.779 -> 0.797 /
+   0.840 / 0.790; sparing every depth-cue pixel instead cost walking 0.02, results/mask_region_objects.md).
 5. Pixels leaving the view. The pixels of frame t-1 whose expected position in frame t lies outside the image
    (`FlowMask.leaving_view`, `exit_margin_px`) are cut from an unsnapped mask (snapping to a sensor's depth
    segments already drops what they flag: with sensor depth the cut changed IoU by +-0.005 on the tuning seeds and
@@ -181,6 +185,7 @@ class FusedMask(MaskStrategy):
     texture_tempered_flow: temper each object's flow likelihood ratio by its mean texture weight (step 3), one of
         WHEN: "never", "network" (where the depth cue works from a network's depth), "always";
     split_by_region: cut K-means objects along the connected regions of the candidates (step 2), one of WHEN;
+    depth_gate_spares_depth_cue: the depth gate keeps the pixels both cues flag (step 4);
     depth_gate_per_object: gate each K-means object of a connected region against its own depth (False: the
         region as one, which cuts the farther of two touching movers away);
     halo_px: without a dense depth to snap to, shrink the mask by this many pixels instead (the flow's halo);
@@ -199,6 +204,7 @@ class FusedMask(MaskStrategy):
                  network_segment_overlap: float = 0.0,
                  depth_gate_rel: float = 0.25, depth_gate_per_object: bool = True,
                  texture_tempered_flow: str = "network", split_by_region: str = "network",
+                 depth_gate_spares_depth_cue: bool = True,
                  flow: dict | None = None, depth: dict | None = None, seed: int = 0) -> None:
         if not 0.0 < threshold < 1.0:
             raise ConfigError(f"mask.threshold={threshold} must be in (0, 1) (the paper uses 0.95)")
@@ -235,6 +241,7 @@ class FusedMask(MaskStrategy):
             if value not in WHEN:
                 raise ConfigError(f"mask.{key}={value!r} must be one of {WHEN} (conf/mask/fused.yaml)")
         self.texture_tempered_flow, self.split_by_region = texture_tempered_flow, split_by_region
+        self.depth_gate_spares_depth_cue = bool(depth_gate_spares_depth_cue)
         self._texture_cache: tuple[np.ndarray, np.ndarray] | None = None  # (image, its weights), the last one
         self.flow_cue = FlowMask(**(flow or {}))
         self.depth_cue = DepthMask(**(depth or {}))
@@ -346,7 +353,8 @@ class FusedMask(MaskStrategy):
                     label_sub = np.zeros((hs, ws), np.int32)
                     label_sub[rows, cols] = labels + 1
                     objects_full = cv2.resize(label_sub, (w, h), interpolation=cv2.INTER_NEAREST)
-                mask = self._gate_by_depth(mask, flow_mask, observed_depth, objects_full)
+                spared = (depth_mask & flow_mask) if self.depth_gate_spares_depth_cue else None
+                mask = self._gate_by_depth(mask, flow_mask, observed_depth, objects_full, spared)
         # for the pose, the cautious T = 0.95 verdict is not enough (MaskResult.pose_exclude, step 6)
         exclude = mask | flow_mask
         if mask.any() and not snapped:
@@ -392,7 +400,7 @@ class FusedMask(MaskStrategy):
         return np.clip(prior, 1e-3, 1.0 - 1e-3)
 
     def _gate_by_depth(self, mask: np.ndarray, flow_mask: np.ndarray, depth: np.ndarray,
-                       objects: np.ndarray | None = None) -> np.ndarray:
+                       objects: np.ndarray | None = None, spared: np.ndarray | None = None) -> np.ndarray:
         """Drop the pixels of each connected object of `mask` that lie farther than its own depth by more than
         `depth_gate_rel` (relative): the background the flow's halo and the gaps between a walker's legs put into
         it. An object's depth is the median observed depth (HxW metres, 0 = unknown) over its pixels the flow cue
@@ -402,7 +410,8 @@ class FusedMask(MaskStrategy):
         region is gated per K-means object inside it, each against its own depth: two movers that touch in the
         image (a walker's leg against a ball in front of him) are one connected region, and gated as one, the
         farther mover lies beyond the nearer one's limit and is cut away whole. Pixels of no object (the mask's
-        closing and hole filling) take the most permissive of the region's object limits."""
+        closing and hole filling) take the most permissive of the region's object limits. spared: HxW bool pixels
+        never cut (the depth cue's own movers: a farther person that touches a nearer one), or None."""
         count, regions = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
         known = depth > 0
         keep = mask.copy()
@@ -422,6 +431,8 @@ class FusedMask(MaskStrategy):
             limits[0] = max(limits.values())
             for value, part_limit in limits.items():
                 keep[body & (objects == value) & known & (depth > part_limit)] = False
+        if spared is not None:
+            keep |= mask & spared
         return clean_mask(keep, 3, 0, int(self.min_object_frac * mask.size))
 
     def _depth_limit(self, body: np.ndarray, flow_mask: np.ndarray, depth: np.ndarray,

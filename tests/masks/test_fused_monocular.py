@@ -211,3 +211,23 @@ def test_the_region_and_texture_options_apply_by_default_only_with_a_network_dep
     assert fused._applies(fused.split_by_region) and fused._applies(fused.texture_tempered_flow)
     assert FusedMask(split_by_region="always")._applies("always")
     assert not FusedMask()._applies("never")
+
+
+def test_the_depth_gate_spares_what_both_cues_flag():
+    """Two movers touching in the image, one object: the farther one lies beyond the nearer one's depth limit. Cut
+    away by the gate unless both cues flagged it."""
+    depth = np.full((40, 60), 4.0, np.float32)  # the wall
+    mask = np.zeros((40, 60), bool)
+    mask[10:30, 10:30] = True  # the nearer mover, 1.5 m
+    mask[12:28, 30:45] = True  # the farther one, 2.5 m, touching it
+    depth[10:30, 10:30] = 1.5
+    depth[12:28, 30:45] = 2.5
+    flow_flags = mask.copy()
+    flow_flags[:, 30:] = False  # the flow cue's core is the nearer mover: its depth sets the limit
+    both = np.zeros_like(mask)
+    both[12:28, 30:45] = True
+    fused = FusedMask(min_object_frac=0.01)
+    cut = fused._gate_by_depth(mask, flow_flags, depth)
+    assert not cut[12:28, 32:45].any() and cut[12:28, 12:28].all()
+    kept = fused._gate_by_depth(mask, flow_flags, depth, spared=both)
+    assert kept[13:27, 31:44].all() and kept[12:28, 12:28].all()
