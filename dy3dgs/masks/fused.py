@@ -353,7 +353,9 @@ class FusedMask(MaskStrategy):
                     label_sub = np.zeros((hs, ws), np.int32)
                     label_sub[rows, cols] = labels + 1
                     objects_full = cv2.resize(label_sub, (w, h), interpolation=cv2.INTER_NEAREST)
-                spared = (depth_mask & flow_mask) if self.depth_gate_spares_depth_cue else None
+                spared = None
+                if self.depth_gate_spares_depth_cue and depth_mask is not None:
+                    spared = depth_mask & flow_mask
                 mask = self._gate_by_depth(mask, flow_mask, observed_depth, objects_full, spared)
         # for the pose, the cautious T = 0.95 verdict is not enough (MaskResult.pose_exclude, step 6)
         exclude = mask | flow_mask

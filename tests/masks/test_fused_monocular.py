@@ -231,3 +231,14 @@ def test_the_depth_gate_spares_what_both_cues_flag():
     assert not cut[12:28, 32:45].any() and cut[12:28, 12:28].all()
     kept = fused._gate_by_depth(mask, flow_flags, depth, spared=both)
     assert kept[13:27, 31:44].all() and kept[12:28, 12:28].all()
+
+
+def test_a_sparse_observed_depth_without_a_depth_cue_is_gated_without_error(scene_pair):
+    """An observed depth too sparse to segment (a sensor's with dropouts) and no depth for frame t: no depth cue,
+    so the gate has nothing to spare and must still run."""
+    inputs, truth = scene_pair
+    sparse = inputs.depth0.copy()
+    sparse[np.arange(len(sparse)) % 3 != 0] = 0.0  # two rows in three unknown: below the 50 % depth segments need
+    result = FusedMask()(replace(inputs, depth0=sparse, depth1=None, depth0_from_map=False))
+    assert result.depth_mask is None
+    assert mask_scores(result.mask, truth).iou > 0.3
