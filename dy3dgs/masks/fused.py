@@ -413,7 +413,7 @@ class FusedMask(MaskStrategy):
         image (a walker's leg against a ball in front of him) are one connected region, and gated as one, the
         farther mover lies beyond the nearer one's limit and is cut away whole. Pixels of no object (the mask's
         closing and hole filling) take the most permissive of the region's object limits. spared: HxW bool pixels
-        never cut (the depth cue's own movers: a farther person that touches a nearer one), or None."""
+        never cut (those both cues flag: a farther person that touches a nearer one), or None."""
         count, regions = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
         known = depth > 0
         keep = mask.copy()

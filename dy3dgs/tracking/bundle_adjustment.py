@@ -32,14 +32,6 @@ class BundleResult:
     outlier_ids: np.ndarray
 
 
-def _sum_by(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
-    """(n, ...) sums of the (m, ...) `values` grouped by their (m,) `index` in [0, n): `np.add.at` without its
-    per-element overhead (one `bincount` per component, several times faster on the BA's blocks)."""
-    flat = values.reshape(len(values), -1)
-    out = np.stack([np.bincount(index, weights=flat[:, j], minlength=n) for j in range(flat.shape[1])], axis=1)
-    return out.reshape((n,) + values.shape[1:])
-
-
 def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[int, tuple[np.ndarray, np.ndarray]],
                             xyz: np.ndarray, K: np.ndarray, fixed: set[int], huber_px: float = 1.5,
                             max_points: int = 800, max_nfev: int = 10, outlier_px: float = 4.0,
@@ -91,14 +83,14 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
     # observations come grouped by keyframe (frames in order), so each pose's are one contiguous block, and
     # a pose's rotation and translation are composed once per keyframe, not once per observation
     moving = np.nonzero(obs_slot >= 0)[0]
-    slot_starts = np.searchsorted(obs_slot[moving], np.arange(n_pose + 1)) if n_pose else np.zeros(1, np.int64)
-    frame_of_slot = np.searchsorted(np.array(frames), np.array(free, dtype=np.array(frames).dtype))
+    slot_m, pidx_m = obs_slot[moving], point_index[moving]
+    slot_starts = np.searchsorted(slot_m, np.arange(n_pose + 1))
+    frame_of_slot = np.array([i for i, f in enumerate(frames) if f not in fixed], dtype=np.int64)
     R_frame0, t_frame0 = T_cw_stack[:, :3, :3], T_cw_stack[:, :3, 3]
     # per-point sums run over the observations sorted by point (every point has two or more of them)
     by_point = np.argsort(point_index, kind="stable")
     point_starts = np.flatnonzero(np.r_[True, np.diff(point_index[by_point]) != 0])
     # where each moving observation's 6x3 coupling block goes in the flattened (pose, 6, point, 3) layout
-    slot_m, pidx_m = obs_slot[moving], point_index[moving]
     coupling_at = (((slot_m[:, None, None] * 6 + np.arange(6)[None, :, None]) * n_pts + pidx_m[:, None, None]) * 3
                    + np.arange(3)[None, None, :]).ravel()
 
