@@ -332,9 +332,10 @@ class Tracker:
                                         + [float(np.linalg.norm(so3_log(T_c1_c0[:3, :3])))])[-10:]
         T_wc = prev.T_wc @ invert(T_c1_c0)
         dynamic, unsafe = mask_result.mask, mask_result.unsafe_for_pose
-        # carrying the mask into frame t needs neither the pose nor the map: the worker thread does it while this
-        # one updates the tracks, the keyframe and the depth (pure functions of their inputs: same result)
-        carrying = self._worker.submit(self._carry, mask_result, flow, small.rgb, frame)
+        # carrying the mask into frame t needs neither the pose nor the map: the worker thread does it (and the
+        # mask strategy's work ahead on this image) while this one updates the tracks, the keyframe and the depth
+        # (pure functions of their inputs: the same result)
+        carrying = self._worker.submit(self._frame_tail, mask_result, flow, small.rgb, frame)
         self.tracks.advance(flow, unsafe, predicted)
         if not lost:
             self.map.drop_track_outliers(T_wc)
@@ -590,6 +591,13 @@ class Tracker:
         if result is None or result.probability is None:
             return None
         return warp_map_forward(result.probability, flow)
+
+    def _frame_tail(self, result, flow: np.ndarray, rgb1: np.ndarray, frame: Frame
+                    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
+        """The worker thread's share of a tracked frame's end: the mask strategy's work ahead on this frame's
+        image (`MaskStrategy.prepare`), and the mask carried into the frame (`_carry`, whose result it returns)."""
+        self.mask.prepare(rgb1)
+        return self._carry(result, flow, rgb1, frame)
 
     def _carry(self, result, flow: np.ndarray, rgb1: np.ndarray, frame: Frame
                ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
