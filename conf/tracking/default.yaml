@@ -89,7 +89,5 @@ track_refinement:           # re-measure the flow-chained tracks against the lat
   epsilon_px: 0.03          # ... or until its step is below this (px at the refinement resolution)
   backward_every_frame: true  # forward-backward check on every frame (false: on keyframes only, where tracks
                             # become BA observations; ~10 % faster, measured 3-8 % worse ATE on all five scenes)
-  backward_overlap: false    # run that check on a worker thread while the frame's ego-motion guess, depth and mask
-                            # are computed (they then see the forward measurement alone; the pose waits for it)
   exposure_tolerance: 0.05  # a current image brighter or darker than its keyframe by more than this gain (median of
                             # the tracks' 9x9 patches) is scaled to the keyframe's exposure before LK (null = never)

@@ -79,11 +79,6 @@ class MaskStrategy(ABC):
     def __call__(self, inputs: MaskInputs) -> MaskResult:
         """inputs -> MaskResult at the inputs' resolution."""
 
-    def prepare(self, rgb: np.ndarray) -> None:
-        """Work on the HxWx3 uint8 image of frame t that the next call will need as frame t-1 (`rgb0`), done ahead:
-        the tracker calls it on its worker thread while it finishes frame t. The next call must give the same
-        result with or without it. Nothing by default."""
-
 
 def robust_scale(values: np.ndarray) -> float:
     """Scale of a residual sample that ignores outliers: 1.4826 x median absolute deviation from the median

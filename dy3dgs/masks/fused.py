@@ -367,10 +367,6 @@ class FusedMask(MaskStrategy):
         return MaskResult(mask=mask, probability=probability.astype(np.float32), flow_mask=flow_mask,
                           depth_mask=depth_mask, pose_exclude=exclude)
 
-    def prepare(self, rgb: np.ndarray) -> None:
-        """The texture weight of frame t, which the next frame's call weighs its flow evidence by (as `rgb0`)."""
-        self._texture_weight(rgb)
-
     def _texture_weight(self, rgb: np.ndarray) -> np.ndarray:
         """HxW float weight in [0.05, 1] of each pixel's flow evidence: the smaller eigenvalue of the local
         structure tensor (how well flow is determined there) relative to its `texture_percentile` over the frame;

@@ -9,8 +9,6 @@ sensor depth at birth. Ground truth is never read here.
 
 from __future__ import annotations
 
-from concurrent.futures import Executor, Future
-
 import numpy as np
 
 from dy3dgs.geometry import invert
@@ -18,8 +16,8 @@ from dy3dgs.tracking.bundle_adjustment import local_bundle_adjustment
 from dy3dgs.tracking.config import LocalMapConfig
 from dy3dgs.tracking.point_tracks import TrackSet, render_point_depth
 from dy3dgs.tracking.rolling_shutter import correct_rolling_shutter, unbend
-from dy3dgs.tracking.track_refinement import (TrackRefinementConfig, backward_check, refine_deferred,
-                                              refine_from_reference, refinement_scale)
+from dy3dgs.tracking.track_refinement import (TrackRefinementConfig, backward_check, refine_from_reference,
+                                              refinement_scale)
 from dy3dgs.tracking.two_view import parallax_deg, triangulate
 from dy3dgs.types import Intrinsics, Trajectory
 
@@ -108,20 +106,6 @@ class LocalMap:
                                                  self.refinement, backward=backward)
         refined[slipped] = np.nan
         return refined
-
-    def refined_positions_deferred(self, chained: np.ndarray, gray_now: np.ndarray | None, executor: Executor
-                                   ) -> tuple[np.ndarray, Future | None]:
-        """`refined_positions` with the forward-backward check on `executor` -> ((n, 2) provisional positions, the
-        forward measurement alone; a Future of what `refined_positions` returns, or None where nothing is refined
-        and the provisional positions are final)."""
-        if not self.refinement.enabled or gray_now is None or not len(chained):
-            return chained, None
-        reference = self._reference_positions(len(chained))
-        if reference is None:
-            return chained, None
-        ref, reference_uv = reference
-        scale = refinement_scale(gray_now.shape, self.proc)
-        return refine_deferred(self.kf_gray[ref], gray_now, reference_uv, chained, scale, self.refinement, executor)
 
     def drop_slipped_tracks(self, gray_now: np.ndarray | None) -> None:
         """Before a keyframe observes them: drop the active tracks that fail the forward-backward check against the

@@ -11,7 +11,6 @@ slipped (an occlusion edge, a mover, a repeated texture) and is reported so that
 
 from __future__ import annotations
 
-from concurrent.futures import Executor, Future
 from dataclasses import dataclass
 
 import cv2
@@ -29,10 +28,7 @@ class TrackRefinementConfig:
     observations for the bundle adjustment and triangulation; in between, a slip that stays within
     max_correction_px meets only the robust pose solve); exposure_tolerance: where the current image is brighter
     or darker than the reference by more than this relative gain (median over the tracks' patches), it is scaled
-    to the reference's exposure before LK, which assumes constant brightness (null = never); backward_overlap:
-    run the forward-backward check on a worker thread while the frame's ego-motion guess, depth and mask are
-    computed, which then see the forward measurement alone (the pose solve and everything after it wait for the
-    check)."""
+    to the reference's exposure before LK, which assumes constant brightness (null = never)."""
 
     enabled: bool = True
     window_px: int = 11
@@ -44,7 +40,6 @@ class TrackRefinementConfig:
     epsilon_px: float = 0.03
     backward_every_frame: bool = True
     exposure_tolerance: float | None = 0.05
-    backward_overlap: bool = False
 
     @property
     def window(self) -> tuple[int, int]:
@@ -143,93 +138,35 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
     slipped). Tracks that could not be measured (out of the image, textureless) keep their chained position;
     `measured_out`, an (n,) bool array when given, is set True where a track was measured and kept; backward=False
     skips the forward-backward check (`backward_check` runs it later)."""
-    forward = _forward(reference_gray, current_gray, reference_uv, chained_uv, scale, config)
-    back = None
-    if forward is not None and backward and config.backward_px > 0:
-        back = _backward_error(reference_gray, forward.current_gray, forward.p0, forward.p1, scale, config)
-    return _verdict(chained_uv, forward, back, config, measured_out)
-
-
-def refine_deferred(reference_gray: np.ndarray, current_gray: np.ndarray, reference_uv: np.ndarray,
-                    chained_uv: np.ndarray, scale: Scale, config: TrackRefinementConfig, executor: Executor
-                    ) -> tuple[np.ndarray, Future]:
-    """`refine_from_reference` with its forward-backward check run on `executor` (a worker thread: OpenCV's LK
-    releases the GIL, so it overlaps the caller's next steps on the second core).
-
-    -> ((n, 2) provisional positions: the forward measurement alone, NaN where it slipped by more than
-    `max_correction_px`; a Future of the final (n, 2) positions, NaN where slipped: exactly what
-    `refine_from_reference` gives, with its slipped rows set to NaN)."""
-    forward = _forward(reference_gray, current_gray, reference_uv, chained_uv, scale, config)
-    provisional, slipped = _verdict(chained_uv, forward, None, config)
-    provisional[slipped] = np.nan
-
-    def final() -> np.ndarray:
-        back = None
-        if forward is not None and config.backward_px > 0:
-            back = _backward_error(reference_gray, forward.current_gray, forward.p0, forward.p1, scale, config)
-        refined, slipped_final = _verdict(chained_uv, forward, back, config)
-        refined[slipped_final] = np.nan
-        return refined
-
-    return provisional, executor.submit(final)
-
-
-@dataclass
-class _Forward:
-    """The forward LK measurement of the finite tracks (`_forward`): their indices among all, (m, 1, 2) float32
-    reference and measured positions (refinement px), (m,) bool measured, (m, 2) measured positions in processing
-    px, and the exposure-matched current image the measurement used."""
-
-    index: np.ndarray
-    p0: np.ndarray
-    p1: np.ndarray
-    measured: np.ndarray
-    new_uv: np.ndarray
-    current_gray: np.ndarray
-
-
-def _forward(reference_gray: np.ndarray, current_gray: np.ndarray, reference_uv: np.ndarray, chained_uv: np.ndarray,
-             scale: Scale, config: TrackRefinementConfig) -> _Forward | None:
-    """LK from the reference keyframe into the current image, started at the chained positions; None when no
-    track has both positions."""
-    if len(chained_uv) == 0:
-        return None
+    n = len(chained_uv)
+    refined = chained_uv.copy()
+    slipped = np.zeros(n, bool)
+    if n == 0:
+        return refined, slipped
     finite = np.isfinite(reference_uv).all(axis=1) & np.isfinite(chained_uv).all(axis=1)
     if not finite.any():
-        return None
+        return refined, slipped
     p0 = _to_refinement_px(reference_uv[finite], scale)
     p1 = _to_refinement_px(chained_uv[finite], scale)
     current_gray = matched_exposure(reference_gray, current_gray, p0, p1, config.exposure_tolerance)
     p1, status, _ = cv2.calcOpticalFlowPyrLK(reference_gray, current_gray, p0, p1.copy(), winSize=config.window,
                                              maxLevel=config.levels, criteria=config.criteria,
                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-    new_uv = (p1.reshape(-1, 2).astype(np.float64) + 0.5) / scale - 0.5
-    return _Forward(np.flatnonzero(finite), p0, p1, status.ravel().astype(bool), new_uv, current_gray)
-
-
-def _verdict(chained_uv: np.ndarray, forward: _Forward | None, back: tuple[np.ndarray, np.ndarray] | None,
-             config: TrackRefinementConfig, measured_out: np.ndarray | None = None
-             ) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 2) refined positions and (n,) bool slipped from the forward measurement and, when given, the backward
-    check's ((m,) bool measured, (m,) error px) (see `refine_from_reference`)."""
-    refined = chained_uv.copy()
-    slipped = np.zeros(len(chained_uv), bool)
-    if measured_out is not None:
-        measured_out[:] = False
-    if forward is None:
-        return refined, slipped
-    measured = forward.measured.copy()
-    back_error = np.zeros(len(measured))
-    if back is not None:
-        status_back, back_error = back
+    measured = status.ravel().astype(bool)
+    back_error = np.zeros(len(p0))
+    if backward and config.backward_px > 0:
+        status_back, back_error = _backward_error(reference_gray, current_gray, p0, p1, scale, config)
         measured &= status_back
-    correction = np.linalg.norm(forward.new_uv - chained_uv[forward.index], axis=1)
+    new_uv = (p1.reshape(-1, 2).astype(np.float64) + 0.5) / scale - 0.5
+    correction = np.linalg.norm(new_uv - chained_uv[finite], axis=1)
     good = measured & (back_error <= config.backward_px) & (correction <= config.max_correction_px)
     bad = measured & ~good
-    refined[forward.index[good]] = forward.new_uv[good]
-    slipped[forward.index[bad]] = True
+    idx = np.flatnonzero(finite)
+    refined[idx[good]] = new_uv[good]
+    slipped[idx[bad]] = True
     if measured_out is not None:
-        measured_out[forward.index[good]] = True
+        measured_out[:] = False
+        measured_out[idx[good]] = True
     return refined, slipped
 
 

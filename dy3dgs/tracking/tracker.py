@@ -20,7 +20,6 @@ Ground truth is never read here.
 from __future__ import annotations
 
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -120,7 +119,6 @@ class Tracker:
         self._render_depth: RenderDepthFn | None = None
         self._gray_now: np.ndarray | None = None  # the frame's grey image at the track refinement's resolution
         self._prev: _Previous | None = None
-        self._worker_pool: ThreadPoolExecutor | None = None  # `_worker`
         self._velocity = np.eye(4)
         self._last_timestamp: float | None = None
         self._frame_dt = 0.0  # seconds since the previous frame
@@ -264,16 +262,12 @@ class Tracker:
         # (`track_refinement.backward_every_frame`), and is then made up before an early keyframe
         checked = self.config.track_refinement.backward_every_frame or self.policy.is_keyframe(
             frame.index, self.map.latest_keyframe)
-        chained = self.tracks.predict(flow)
-        checking = None  # the forward-backward check under way on the worker thread (`backward_overlap`)
-        if checked and self.config.track_refinement.backward_overlap:
-            predicted, checking = self.map.refined_positions_deferred(chained, self._gray_now, self._worker)
-        else:
-            predicted = self.map.refined_positions(chained, self._gray_now, backward=checked)
+        predicted = self.map.refined_positions(self.tracks.predict(flow), self._gray_now, backward=checked)
         mapped = self.tracks.has_point(self.tracks.ids)
         T_cw_prev = invert(prev.T_wc)
         cam0 = self.tracks.xyz[self.tracks.ids] @ T_cw_prev[:3, :3].T + T_cw_prev[:3, 3]
-        inside = self._inside(predicted)
+        inside = ((predicted[:, 0] >= 0) & (predicted[:, 0] <= self.proc.width - 1) & (predicted[:, 1] >= 0)
+                  & (predicted[:, 1] <= self.proc.height - 1))
         usable = mapped & inside
         if prev.unsafe is not None:
             usable &= ~self.tracks.on_mask(self._dilate(prev.unsafe, self.fe.pose_mask_dilate_px))
@@ -293,9 +287,6 @@ class Tracker:
                                                self.pose.threshold_scale(r), depth1, guess, self.K, prev.dynamic,
                                                depth0_from_map=self._map_only or prev.depth_from_map,
                                                previous_probability=prev.probability))
-            if checking is not None:  # the pose and the tracks take the checked positions
-                predicted, checking = checking.result(), None
-                inside = self._inside(predicted)
             t1 = time.perf_counter()
             grown = self._dilate(mask_result.unsafe_for_pose, self.fe.pose_mask_dilate_px)
             use = mapped & inside & ~self.tracks.on_mask(grown)
@@ -332,10 +323,6 @@ class Tracker:
                                         + [float(np.linalg.norm(so3_log(T_c1_c0[:3, :3])))])[-10:]
         T_wc = prev.T_wc @ invert(T_c1_c0)
         dynamic, unsafe = mask_result.mask, mask_result.unsafe_for_pose
-        # carrying the mask into frame t needs neither the pose nor the map: the worker thread does it (and the
-        # mask strategy's work ahead on this image) while this one updates the tracks, the keyframe and the depth
-        # (pure functions of their inputs: the same result)
-        carrying = self._worker.submit(self._frame_tail, mask_result, flow, small.rgb, frame)
         self.tracks.advance(flow, unsafe, predicted)
         if not lost:
             self.map.drop_track_outliers(T_wc)
@@ -368,27 +355,17 @@ class Tracker:
             else:
                 self.map.record_frame(frame.timestamp, T_wc, anchor)
             depth = depth1 if not self._map_only else self._frame_depth(small, T_wc)
-        warped, probability, carried_unsafe, mask_full = carrying.result()
+        warped = self._carried_mask(dynamic, flow, small.rgb)
         # a lost frame's P(dynamic) was judged against a pose that failed, and a restarted map judges afresh:
         # neither is a prior worth carrying
         restarted = lost or self.reinitialisations > reinitialisations_before
         self._prev = _Previous(frame.index, small.rgb, depth, T_wc, warped,
-                               probability=None if restarted else probability, unsafe=carried_unsafe)
+                               probability=None if restarted else self._carry_probability(mask_result, flow),
+                               unsafe=self._carry_unsafe(mask_result, flow, warped))
+        mask_full = self._upsample_mask(warped, frame)
         return self._result(frame, T_wc, mask_full, depth, is_kf, lost, t_start, timings, self._prev.unsafe)
 
     # ----- the pose solve's pieces ---------------------------------------------------------------------------
-    def _inside(self, uv: np.ndarray) -> np.ndarray:
-        """(n,) bool: which of the (n, 2) processing-pixel positions lie in the image (NaN rows do not)."""
-        return ((uv[:, 0] >= 0) & (uv[:, 0] <= self.proc.width - 1) & (uv[:, 1] >= 0)
-                & (uv[:, 1] <= self.proc.height - 1))
-
-    @property
-    def _worker(self) -> ThreadPoolExecutor:
-        """The tracker's one worker thread (the deferred forward-backward check), started on first use."""
-        if self._worker_pool is None:
-            self._worker_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="track-check")
-        return self._worker_pool
-
     def _ego_guess(self, flow: np.ndarray, depth0: np.ndarray, prior: np.ndarray,
                    prev_dynamic: np.ndarray | None, map_points: np.ndarray, map_pixels: np.ndarray) -> np.ndarray:
         """The relative pose the masks judge motion against (see module docstring, step 2).
@@ -591,22 +568,6 @@ class Tracker:
         if result is None or result.probability is None:
             return None
         return warp_map_forward(result.probability, flow)
-
-    def _frame_tail(self, result, flow: np.ndarray, rgb1: np.ndarray, frame: Frame
-                    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
-        """The worker thread's share of a tracked frame's end: the mask strategy's work ahead on this frame's
-        image (`MaskStrategy.prepare`), and the mask carried into the frame (`_carry`, whose result it returns)."""
-        self.mask.prepare(rgb1)
-        return self._carry(result, flow, rgb1, frame)
-
-    def _carry(self, result, flow: np.ndarray, rgb1: np.ndarray, frame: Frame
-               ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
-        """A tracked frame's mask result carried into frame t (`_carried_mask`, `_carry_probability`,
-        `_carry_unsafe`) -> (HxW carried mask, P(dynamic) or None, HxW pose exclusion, at the processing resolution;
-        the carried mask at the frame's own resolution)."""
-        warped = self._carried_mask(result.mask, flow, rgb1)
-        return (warped, self._carry_probability(result, flow), self._carry_unsafe(result, flow, warped),
-                self._upsample_mask(warped, frame))
 
     def _carried_mask(self, mask: np.ndarray, flow: np.ndarray, rgb1: np.ndarray) -> np.ndarray:
         """Frame t-1's HxW dynamic mask carried along the flow into frame t, its boundary then snapped to frame

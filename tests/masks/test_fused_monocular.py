@@ -242,15 +242,3 @@ def test_a_sparse_observed_depth_without_a_depth_cue_is_gated_without_error(scen
     result = FusedMask()(replace(inputs, depth0=sparse, depth1=None, depth0_from_map=False))
     assert result.depth_mask is None
     assert mask_scores(result.mask, truth).iou > 0.3
-
-
-def test_preparing_the_previous_image_ahead_changes_nothing(scene_pair):
-    """MaskStrategy.prepare: the tracker's worker thread weighs frame t's texture ahead; the next call, with that
-    image as rgb0, gives the same mask and probabilities as a strategy that never had it prepared."""
-    inputs, _ = scene_pair
-    cold, warm = FusedMask(), FusedMask()
-    warm.prepare(inputs.rgb0)
-    a, b = cold(inputs), warm(inputs)
-    np.testing.assert_array_equal(a.mask, b.mask)
-    np.testing.assert_array_equal(a.probability, b.probability)
-    assert warm._texture_cache[0] is inputs.rgb0

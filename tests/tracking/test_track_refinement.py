@@ -5,7 +5,7 @@ import cv2
 import numpy as np
 
 from dy3dgs.tracking.track_refinement import (TrackRefinementConfig, backward_check, exposure_gain,
-                                              refine_deferred, refine_from_reference, refinement_scale)
+                                              refine_from_reference, refinement_scale)
 from dy3dgs.types import Intrinsics
 
 
@@ -120,24 +120,6 @@ def test_the_backward_check_can_be_left_for_the_keyframe():
     assert not slipped_unchecked[4]  # without the check the occluded track passes ...
     failed = backward_check(ref, cur, uv_ref, refined, 1.0, config)
     assert failed[4] and failed.sum() == 1  # ... and the keyframe's own check catches it
-
-
-def test_the_deferred_check_gives_the_same_answer_once_it_is_done():
-    """backward_overlap: the provisional positions are the forward measurement alone (the occluded track passes),
-    and the worker thread's final positions are what the checked refinement gives, NaN where it slipped."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    ref, cur, uv_ref, chained = _occluded_pair()
-    config = TrackRefinementConfig(max_correction_px=10.0)
-    checked, slipped = refine_from_reference(ref, cur, uv_ref, chained, 1.0, config)
-    unchecked, _ = refine_from_reference(ref, cur, uv_ref, chained, 1.0, config, backward=False)
-    with ThreadPoolExecutor(max_workers=1) as worker:
-        provisional, pending = refine_deferred(ref, cur, uv_ref, chained, 1.0, config, worker)
-        final = pending.result()
-    np.testing.assert_array_equal(provisional, unchecked)
-    assert np.isfinite(provisional[4]).all()
-    assert np.isnan(final[4]).all() and np.isnan(final).any(axis=1).sum() == 1
-    np.testing.assert_array_equal(final[~slipped], checked[~slipped])
 
 
 def test_an_exposure_step_since_the_keyframe_is_undone_before_lk():

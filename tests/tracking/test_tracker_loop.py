@@ -90,22 +90,3 @@ def test_a_monocular_run_leaves_the_bending_alone_by_default(box_room, room_fram
     assert tracker.bending_solves == 0
     tracker, _, _ = run_tracker(box_room, frames, depth="map", rolling_shutter_estimate="always")
     assert tracker.bending_solves > 0
-
-
-def test_the_overlapped_backward_check_tracks_as_well(box_room, room_frames, monkeypatch):
-    """track_refinement.backward_overlap: the forward-backward check runs on the worker thread while the ego guess
-    and the mask are made from the forward measurement alone; the pose then takes the checked positions, so the
-    run tracks as well as with the check in line (within the guess's small part in it)."""
-    from dy3dgs.tracking.local_map import LocalMap
-
-    deferred = []
-    original = LocalMap.refined_positions_deferred
-    monkeypatch.setattr(LocalMap, "refined_positions_deferred",
-                        lambda self, *a: deferred.append(1) or original(self, *a))
-    mono = [(f.__class__(f.index, f.timestamp, f.rgb, None), m, T) for f, m, T in room_frames]
-    errors = {}
-    for overlap in (False, True):
-        tracker, _, gt = run_tracker(box_room, mono, depth="map", track_refinement={"backward_overlap": overlap})
-        errors[overlap] = ate(gt, tracker.trajectory(), "sim3").rmse_m
-    assert len(deferred) >= len(room_frames) // 2  # the overlapped run took the deferred path on its tracked frames
-    assert errors[True] < 1.2 * errors[False] + 0.002
