@@ -89,16 +89,16 @@ tracker_scenes:
 # median of 3 repeats per seed), and frames tracked of 900. Not a `make test` gate (15 runs of 300 frames): the
 # synthetic gates above hold our side of it on short clips; these are the figures a tracker change is judged by.
 peers:
-  measured_on: '2026-12-21, 2-core CPU, ours at c881ff6 (the cheaper bundle adjustment: same ATE within 0.03 cm on 38 of 39 runs, handheld walking seed 0 1.56 -> 2.10 cm), DSO 7b0c99f + compat patch (3 repeats per cell, re-run 2026-12-21 in place of those of 2026-12-18; tables take their median)'
+  measured_on: '2026-12-21, 2-core CPU, ours at 3cf88c2 (config 2bb7356b: the fused mask''s depth_gate_spares_depth_cue key, inactive with depth=map, so no code change on this path since c881ff6; on this session''s machine, another CPU, 30 of the 39 runs are within 0.05 cm of c881ff6''s, 5 more within 0.07, and handheld walking seed 0 2.10 -> 1.50, seed 2 1.35 -> 1.77, static camera + person fast seed 2 0.51 -> 0.36 cm: the floating-point chaos of one monocular run), DSO 7b0c99f + compat patch (3 repeats per cell, 2026-12-21; tables take their median)'
   scenes:
-    synth_walking:              {ours_ate_cm: 1.09, ours_tracked: 900, dso_ate_cm: 2.69, dso_tracked: 352}
+    synth_walking:              {ours_ate_cm: 1.07, ours_tracked: 900, dso_ate_cm: 2.69, dso_tracked: 352}
     synth_balloon:              {ours_ate_cm: 1.38, ours_tracked: 900, dso_ate_cm: 4.13, dso_tracked: 363}
-    synth_box:                  {ours_ate_cm: 0.76, ours_tracked: 900, dso_ate_cm: 1.39, dso_tracked: 803}
-    synth_static_camera_person: {ours_ate_cm: 0.92, ours_tracked: 900, dso_ate_cm: 1.21, dso_tracked: 867}
+    synth_box:                  {ours_ate_cm: 0.79, ours_tracked: 900, dso_ate_cm: 1.40, dso_tracked: 803}
+    synth_static_camera_person: {ours_ate_cm: 0.91, ours_tracked: 900, dso_ate_cm: 1.21, dso_tracked: 867}
     synth_static:               {ours_ate_cm: 0.61, ours_tracked: 900, dso_ate_cm: 0.62, dso_tracked: 852}
     # the real handheld camera path (conf/experiment/peers_handheld.yaml, results/records/peers_handheld.jsonl)
-    synth_walking_handheld:     {ours_ate_cm: 1.60, ours_tracked: 900, dso_ate_cm: 1.66, dso_tracked: 882}
-    synth_balloon_handheld:     {ours_ate_cm: 1.12, ours_tracked: 900, dso_ate_cm: 1.66, dso_tracked: 833}
-    synth_box_handheld:         {ours_ate_cm: 1.25, ours_tracked: 900, dso_ate_cm: 1.04, dso_tracked: 583}
+    synth_walking_handheld:     {ours_ate_cm: 1.52, ours_tracked: 900, dso_ate_cm: 1.66, dso_tracked: 882}
+    synth_balloon_handheld:     {ours_ate_cm: 1.11, ours_tracked: 900, dso_ate_cm: 1.66, dso_tracked: 833}
+    synth_box_handheld:         {ours_ate_cm: 1.23, ours_tracked: 900, dso_ate_cm: 1.04, dso_tracked: 583}
   # python -m dy3dgs.peers.side_by_side --pairs 5 seq=synth_box seq.seed=0 seq.frames=300 (quiet machine)
-  tracking_fps_ratio_ours_over_dso: 0.72   # the peer table's, at c881ff6 (2026-12-21): per pair 0.67, 0.77, 0.68, 0.61, 0.80 tracking (ours 28.9-32.7 FPS, DSO 40.1-47.6); before: 0.65 at e60757d (2026-12-21, config 7299cbae): per pair 0.43, 0.68, 0.69 tracking (median 0.68; ours 16.8-28.1 FPS, DSO 36.1-41.4; the first pair ran slow); at 06fedfd 0.67
+  tracking_fps_ratio_ours_over_dso: 0.60   # the peer table's, at 3cf88c2 / 863f05b on this session's slower machine (2026-12-21, session 17): per pair 0.63, 0.57, 0.56, 0.61, 0.62 tracking (ours 16.3-18.1 FPS, DSO 26.8-29.2) and 0.60, 0.65 at 863f05b; at c881ff6 on the earlier machine 0.72: per pair 0.67, 0.77, 0.68, 0.61, 0.80 tracking (ours 28.9-32.7 FPS, DSO 40.1-47.6); before: 0.65 at e60757d (2026-12-21, config 7299cbae): per pair 0.43, 0.68, 0.69 tracking (median 0.68; ours 16.8-28.1 FPS, DSO 36.1-41.4; the first pair ran slow); at 06fedfd 0.67
