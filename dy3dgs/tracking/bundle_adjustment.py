@@ -85,7 +85,7 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
     moving = np.nonzero(obs_slot >= 0)[0]
     slot_m, pidx_m = obs_slot[moving], point_index[moving]
     slot_starts = np.searchsorted(slot_m, np.arange(n_pose + 1))
-    frame_of_slot = np.array([i for i, f in enumerate(frames) if f not in fixed], dtype=np.int64)
+    frame_of_slot = np.array([frames.index(f) for f in free], dtype=np.int64)  # each free pose's row in frames
     R_frame0, t_frame0 = T_cw_stack[:, :3, :3], T_cw_stack[:, :3, 3]
     # per-point sums run over the observations sorted by point (every point has two or more of them)
     by_point = np.argsort(point_index, kind="stable")
