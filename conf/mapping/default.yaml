@@ -44,6 +44,11 @@ fill_holes_at_finish: true    # at finish(), seed every keyframe's still-unexpla
                               # a concurrent mapper that fell behind optimised no keyframe; one render per keyframe)
 final_iterations: 0           # extra steps over all keyframes at finish() (not counted in mapping_ms_per_kf)
 coalesce_backlog: true        # concurrent: keyframes queued behind newer ones are kept as views, not seeded/optimised
+keep_up: true                 # concurrent: a keyframe's optimisation ends early once a newer keyframe waits (after
+                              # keep_up_min_iterations steps) or tracking has ended (at once; the run's last keyframe
+                              # after keep_up_min_iterations), so the mapper follows tracking instead of skipping
+                              # keyframes and keeping the run waiting at its end (results/mapping/keep_up.md)
+keep_up_min_iterations: 6     # ... the fewest steps a keyframe gets before it yields
 train_crop: null              # [width, height] random crop of a view rendered per step (null: the whole view):
                               # full-resolution detail at a crop's cost
 error_weighted_views: true    # pick window / past views with probability ~ their last loss (steps go where the error is)

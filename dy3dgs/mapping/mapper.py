@@ -121,6 +121,9 @@ class MappingSettings:
     final_iterations: int = 0  # extra steps over all keyframes at finish()
     fill_holes_at_finish: bool = True  # at finish(), seed every keyframe's still-unexplained static pixels
     coalesce_backlog: bool = True  # concurrent: keyframes queued behind newer ones only become views
+    keep_up: bool = True  # concurrent: a keyframe's optimisation ends early once a newer keyframe waits or the run
+    #                       is finishing (`_should_yield`): the mapper follows tracking instead of falling behind
+    keep_up_min_iterations: int = 6  # ... the fewest steps a keyframe gets before it yields to a newer one
     train_crop: tuple | list | None = None  # [width, height] random crop rendered per step (None: whole view)
     error_weighted_views: bool = True  # pick window / past views with probability ~ their last loss
     exposure_compensation: bool = False  # per-keyframe affine colour (gain, bias per channel) in the loss
@@ -139,6 +142,8 @@ class MappingSettings:
         if self.train_crop is not None and (len(self.train_crop) != 2 or min(self.train_crop) < 8):
             raise ConfigError(f"mapping.train_crop={list(self.train_crop)} must be [width, height] in pixels, "
                               "or null")
+        if self.keep_up_min_iterations < 0:
+            raise ConfigError(f"mapping.keep_up_min_iterations={self.keep_up_min_iterations} must be >= 0")
         if self.seed_stride < 1 or self.seed_size <= 0:
             raise ConfigError(f"mapping.seed_stride={self.seed_stride} must be >= 1 and mapping.seed_size="
                               f"{self.seed_size} > 0")
@@ -195,6 +200,7 @@ class Mapper:
         self._error: BaseException | None = None
         self._queue: queue.Queue = queue.Queue()
         self._worker: threading.Thread | None = None
+        self._finishing = threading.Event()  # set by finish(): a keep-up optimisation yields at once
         self._warm_up()
         if cfg.concurrent:
             self._worker = threading.Thread(target=self._work, name="dy3dgs-mapper", daemon=True)
@@ -251,6 +257,7 @@ class Mapper:
         if self._summary is not None:
             return self._summary
         if self._worker is not None:
+            self._finishing.set()
             self._queue.put(("stop", None))
             self._worker.join()
         self._raise_worker_error()
@@ -326,7 +333,7 @@ class Mapper:
             if optimise:
                 newest = len(self._views) - 1
                 window = list(range(max(0, newest - self.cfg.window + 1), newest + 1))
-                self._optimise(self.cfg.iterations, window)
+                self._optimise(self.cfg.iterations, window, may_yield=True)
                 self._densify_and_prune(view)
                 self.optimised_keyframes += 1
             self._publish()
@@ -375,6 +382,11 @@ class Mapper:
         surface clearly in front of the rendered one (something new appeared). include_dynamic: seed (and flag)
         dynamic pixels too; None = `seed_dynamic`. measure_contribution: the render that decides this also books
         each Gaussian's blending weight in the view (`GaussianMap.record_contribution`), for pruning hidden ones."""
+        if len(self.gaussians) >= self.cfg.max_gaussians and not measure_contribution:
+            # a full map takes no seeds (they are cut to the room left, none): skip the render that picks them.
+            # A full run reaches the cap within its first keyframes, and the hole fill at finish() would render
+            # every keyframe for nothing (1.6 s of a 300-frame run).
+            return
         depth = view.depth_np
         rendered = None
         if len(self.gaussians):
@@ -460,10 +472,13 @@ class Mapper:
         cw, ch = min(int(self.cfg.train_crop[0]), W), min(int(self.cfg.train_crop[1]), H)
         return int(self._rng.integers(W - cw + 1)), int(self._rng.integers(H - ch + 1)), cw, ch
 
-    def _optimise(self, iterations: int, window: list[int]) -> None:
+    def _optimise(self, iterations: int, window: list[int], may_yield: bool = False) -> None:
+        """`iterations` Adam steps over the views `window` (indices into the keyframe list); may_yield: a
+        keyframe's optimisation, which `keep_up` may end early (`_should_yield`)."""
         if len(self.gaussians) == 0 or iterations == 0:
             return
         good = self.gaussians.snapshot()
+        after_tracking = self._finishing.is_set()  # begun once tracking had ended (the run's last keyframe)
         for step in range(iterations):
             picks = self._pick_views(window, step)
             views = [self._views[i] for i in picks]
@@ -506,6 +521,22 @@ class Mapper:
                 good = self._recover(good, "parameter")
                 continue
             self.loss_history.append(float(total.detach()))
+            if may_yield and self._should_yield(step + 1, after_tracking):
+                break
+
+    def _should_yield(self, steps_done: int, after_tracking: bool) -> bool:
+        """keep_up: whether a keyframe's optimisation should end after `steps_done` steps. Tracking does not wait
+        for the map, so a mapper that spends a fixed number of steps on each keyframe falls behind: it then
+        optimises only some keyframes (coalesce_backlog) and keeps the run waiting at its end. With keep_up it
+        yields once a newer keyframe waits (after keep_up_min_iterations steps), and when finish() is called:
+        at once if the optimisation was running while tracking went on, after keep_up_min_iterations steps for
+        the run's last keyframe (begun after tracking ended: `after_tracking`), which no later keyframe covers."""
+        if not (self.concurrent and self.cfg.keep_up):
+            return False
+        if self._finishing.is_set() and not after_tracking:
+            return True
+        return steps_done >= self.cfg.keep_up_min_iterations and (self._finishing.is_set()
+                                                                   or self._keyframe_waiting())
 
     def _step_exposure(self) -> None:
         if self._exposure_optimizer is None:

@@ -185,6 +185,10 @@ OUTPUT_ONLY_KEYS = VOLATILE_KEYS | {"bad_frames", "timing_group", "binary"}
 # method's where-and-how-long settings do not change what it computes (as dy3dgs.peers.peer_identity).
 PEER_IGNORED_GROUPS = ("flow", "depth", "mask", "pose", "tracking", "loss", "renderer", "mapping")
 PEER_IGNORED_METHOD_KEYS = ("timeout_s", "keep_scratch", "scratch_dir")
+# Ours with `mapping.enabled: false` builds no map: the map's settings and the groups only the map uses (its
+# rendering loss and rasterizer) do not change what such a cell computes, so a new mapping option leaves the
+# tracking-only tables (the peers among them) on their configuration.
+MAP_ONLY_GROUPS = ("loss", "renderer")
 
 
 def cell_identity(resolved_cfg: Mapping[str, Any]) -> str:
@@ -194,7 +198,8 @@ def cell_identity(resolved_cfg: Mapping[str, Any]) -> str:
     hash leaves out `repeat` and `seed` (top level), the generator seed `seq.seed` and output-only keys at any
     depth, so repeats and generator seeds of one configuration share a cell, and anything else that differs
     (frame count, a typo'd `+maks=fused` key, a threshold) makes another. A peer's cell leaves out our pipeline's
-    groups and its method's timeout/scratch settings (PEER_IGNORED_GROUPS, PEER_IGNORED_METHOD_KEYS). The row part also leaves out the keys
+    groups and its method's timeout/scratch settings (PEER_IGNORED_GROUPS, PEER_IGNORED_METHOD_KEYS); a run of ours
+    without a map leaves out the map's settings (MAP_ONLY_GROUPS). The row part also leaves out the keys
     that pick the sequence (`seq.name/preset/label/path`; a path by its folder name only, so machines agree):
     equal row parts on two sequences are one row of a table.
     """
@@ -206,6 +211,11 @@ def cell_identity(resolved_cfg: Mapping[str, Any]) -> str:
         for key in PEER_IGNORED_GROUPS:
             clean.pop(key, None)
         clean["method"] = {k: v for k, v in method.items() if k not in PEER_IGNORED_METHOD_KEYS}
+    mapping = clean.get("mapping")
+    if isinstance(mapping, Mapping) and mapping.get("enabled") is False:
+        clean["mapping"] = {"enabled": False}
+        for key in MAP_ONLY_GROUPS:
+            clean.pop(key, None)
     seq = dict(clean.pop("seq", None) or {})
     seq.pop("seed", None)
     pick = {key: seq.pop(key) for key in SEQUENCE_PICK_KEYS if key in seq}

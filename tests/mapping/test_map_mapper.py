@@ -2,6 +2,7 @@
 the concurrent worker finishes and agrees with the sync mode, map depth is served, pose updates move the map."""
 
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -214,6 +215,77 @@ def test_a_backlog_is_kept_as_views_and_the_newest_keyframe_optimised(renderer):
     summary = mapper.finish()
     # keyframe 0 had nothing behind it; 1 and 2 had newer ones waiting (kept as views only); 3 is the newest
     assert summary.keyframes == 4 and summary.optimised_keyframes == 2
+
+
+def test_a_full_map_is_not_rendered_for_seeds(renderer):
+    mapper = _mapper(renderer, iterations=0, max_gaussians=60)
+    renders = []
+    original = mapper._render_live
+    mapper._render_live = lambda view: renders.append(view.index) or original(view)
+    summary = _run(mapper, count=3)
+    assert summary.gaussians == 60  # the first keyframe fills the map; the rest, and the hole fill, add none
+    assert renders == []
+
+
+def test_keep_up_ends_an_optimisation_once_a_newer_keyframe_waits(renderer):
+    mapper = _mapper(renderer, concurrent=True, iterations=40, keep_up=True, keep_up_min_iterations=3)
+    started, gate = threading.Event(), threading.Event()
+    original = mapper._keyframe_waiting
+    calls = []
+
+    def held():  # the worker's queue peeks, in order, with the test deciding what is queued at each
+        calls.append(1)
+        if len(calls) == 2:  # keyframe 0's first yield check (after 3 steps): wait until keyframe 1 is queued
+            started.set()
+            gate.wait()
+        return original()
+
+    mapper._keyframe_waiting = held
+    kfs = scene.keyframes(2)
+    mapper.add_keyframe(kfs[0])
+    started.wait()
+    steps_before = len(mapper.loss_history)
+    mapper.add_keyframe(kfs[1])
+    gate.set()
+    summary = mapper.finish()
+    assert steps_before == 3  # keyframe 0 yielded to keyframe 1 at the first check, after the minimum of 3 steps
+    # keyframe 1 then yielded to finish(): at once if it was being optimised, else after 3 steps
+    assert summary.keyframes == 2 and summary.optimised_keyframes == 2
+    assert 3 + 1 <= len(mapper.loss_history) <= 3 + 3
+
+
+def test_keep_up_yields_at_once_to_finish_but_gives_the_last_keyframe_its_minimum(renderer):
+    mapper = _mapper(renderer, concurrent=True, keep_up=True, keep_up_min_iterations=3)
+    waiting = [False]
+    mapper._keyframe_waiting = lambda: waiting[0]
+    assert not mapper._should_yield(5, after_tracking=False)  # nothing newer queued, tracking goes on
+    waiting[0] = True
+    assert not mapper._should_yield(2, after_tracking=False) and mapper._should_yield(3, after_tracking=False)
+    waiting[0] = False
+    mapper._finishing.set()  # finish() was called
+    assert mapper._should_yield(1, after_tracking=False)  # the keyframe being optimised gives way at once
+    assert not mapper._should_yield(2, after_tracking=True) and mapper._should_yield(3, after_tracking=True)
+    mapper.finish()
+    inline = _mapper(renderer, keep_up=True, keep_up_min_iterations=1)
+    inline._finishing.set()
+    assert not inline._should_yield(5, after_tracking=False)  # inline runs never yield
+    _run(inline, count=2)
+    assert len(inline.loss_history) == 2 * SMALL["iterations"]
+
+
+def test_keep_up_leaves_the_final_iterations_whole(renderer):
+    mapper = _mapper(renderer, concurrent=True, keep_up=True, keep_up_min_iterations=2, iterations=50,
+                     final_iterations=5)
+    _run(mapper, count=1)
+    # the keyframe yielded to finish() after 1 step (it was being optimised) or 2 (it began after); then all 5
+    assert len(mapper.loss_history) - 5 in (1, 2)
+
+
+def test_keep_up_minimum_must_not_be_negative():
+    from dy3dgs.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="keep_up_min_iterations"):
+        Mapper(scene.intrinsics(), None, None, keep_up_min_iterations=-1)
 
 
 def test_pose_update_after_finish_applies_at_once_in_concurrent_mode(renderer):

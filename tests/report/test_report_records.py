@@ -163,6 +163,18 @@ def test_cell_identity_groups_repeats_and_seeds_and_splits_anything_else():
     assert records.cell_identity(real_a) == records.cell_identity(real_b)  # same data on two machines
 
 
+def test_cell_identity_leaves_out_the_map_settings_of_a_run_without_a_map():
+    off = {**_cfg(), "mapping": {"enabled": False, "iterations": 12}, "loss": {"name": "paper"},
+           "renderer": {"name": "cpu"}}
+    other_map = {**off, "mapping": {"enabled": False, "iterations": 6, "keep_up": True}, "loss": {"name": "uniform"}}
+    assert records.cell_identity(off) == records.cell_identity(other_map)  # no map is built: nothing differs
+    assert records.cell_identity(off) != records.cell_identity(_cfg())  # ... but a run without a map is not one with
+    on = {**off, "mapping": {"enabled": True, "iterations": 12}}
+    assert records.cell_identity(on) != records.cell_identity({**on, "mapping": {"enabled": True, "iterations": 6}})
+    assert records.cell_identity(on) != records.cell_identity({**on, "loss": {"name": "uniform"}})
+    assert records.cell_identity({**off, "tracking": {"window": 9}}) != records.cell_identity(off)
+
+
 def test_export_writes_sorted_compact_lines_and_read_records_takes_them(tmp_path):
     local = tmp_path / "records"
     append_record(local, _row(mask="flow", ate=0.09, run_dir="/tmp/run1"))
