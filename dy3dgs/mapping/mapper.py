@@ -9,7 +9,9 @@ Speed note: on a loaded shared CPU, torch's and OpenMP's worker threads wait on 
 one torch thread (`torch_threads: 1`, process-wide) made a keyframe about 3x faster here (results/mapping/).
 
 Two modes: `concurrent=True` runs this in a worker thread beside tracking (the paper's design; `add_keyframe`
-returns at once) and `concurrent=False` runs it inline and deterministically (tests, debugging). Readers
+returns at once) and `concurrent=False` runs it inline and deterministically (tests, debugging). Concurrent, the
+mapper follows tracking (`keep_up`): a keyframe's optimisation ends early once a newer keyframe waits, so every
+keyframe gets the steps the keyframe interval pays for, and the run does not wait for a backlog at its end. Readers
 (`render`, `render_depth`) use the last published copy of the map, so they never wait for an optimisation step
 and are safe to call from the tracking thread. A non-finite loss, gradient or parameter is caught, logged and
 recovered from: the map goes back to its last good state and the learning rates are lowered.
@@ -200,7 +202,7 @@ class Mapper:
         self._error: BaseException | None = None
         self._queue: queue.Queue = queue.Queue()
         self._worker: threading.Thread | None = None
-        self._finishing = threading.Event()  # set by finish(): a keep-up optimisation yields at once
+        self._finishing = threading.Event()  # set by finish(): tracking has ended (see _should_yield)
         self._warm_up()
         if cfg.concurrent:
             self._worker = threading.Thread(target=self._work, name="dy3dgs-mapper", daemon=True)

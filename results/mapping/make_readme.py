@@ -7,6 +7,7 @@ files the experiment scripts wrote, so no figure in the README is typed by hand:
   TUNING_NOTE     tuning.md                     (make_tuning.py)
   FULL_TABLE      full_runs_tuning*.json, full_runs.json   (make_full_runs.py)
   RASTER_NOTE     rasterizer_isa.json, bench_mapping*.json, full_runs*.json speed entries
+  KEEP_UP_TABLE   keep_up.md                    (make_keep_up.py)
 
 Run from the repository root:  python results/mapping/make_readme.py
 """
@@ -96,6 +97,13 @@ def _scene_means(rows: list[dict]) -> list[str]:
     return out
 
 
+def keep_up_table() -> str:
+    path = HERE / "keep_up.md"
+    if not path.exists():
+        return "(keep_up.md was not written: run make_keep_up.py, see its docstring)"
+    return "\n".join(path.read_text().splitlines()[2:]).strip()
+
+
 def raster_note() -> str:
     lines = []
     isa = load("rasterizer_isa.json")
@@ -138,7 +146,7 @@ def raster_note() -> str:
 def main() -> None:
     template = (HERE / "README.template.md").read_text()
     fill = {"GHOSTING_TABLE": ghosting_table, "TUNING_NOTE": tuning_note, "FULL_TABLE": full_table,
-            "RASTER_NOTE": raster_note}
+            "RASTER_NOTE": raster_note, "KEEP_UP_TABLE": keep_up_table}
     out = []
     for line in template.splitlines():
         out.append(fill[line.strip()]() if line.strip() in fill else line)

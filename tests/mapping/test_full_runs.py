@@ -102,3 +102,24 @@ def test_the_experiment_declares_the_runs_the_former_script_ran():
         assert run_identity(cell) == run_identity(compose("config", overrides=former))
         assert run_identity(tracking) == run_identity(compose("config", overrides=[*former, *alone]))
     assert cell.seq.frames == 300 and cell.save_figures and not tracking.mapping.enabled
+
+
+def test_the_keep_up_table_sets_each_setting_beside_the_tracking_only_runs(tmp_path):
+    spec = importlib.util.spec_from_file_location("make_keep_up", REPO / "results" / "mapping" / "make_keep_up.py")
+    keep_up = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(keep_up)
+    fixed, quick, off = tmp_path / "fixed", tmp_path / "quick", tmp_path / "off"
+    records.append_record(fixed, _record(tmp_path, "f1", "paper", 23.5, 23.7, 7.0, frames=300))
+    records.append_record(fixed, _record(tmp_path, "f2", "uniform", 21.0, 21.2, 6.0, frames=300))  # another loss
+    records.append_record(quick, _record(tmp_path, "q1", "paper", 23.3, 23.5, 8.5, frames=300))
+    records.append_record(off, _record(tmp_path, "o1", "paper", None, None, 10.0, mapped=False, frames=300))
+    out = tmp_path / "out"
+    assert keep_up.main([f"fixed={fixed}", f"keep up={quick}", "--off", str(off), "--out", str(out)]) == 0
+    rows = json.loads((out / "keep_up.json").read_text())["rows"]
+    assert [(r["setting"], r["psnr_static_heldout"]) for r in rows] == [("fixed", 23.5), ("keep up", 23.3)]
+    assert [r["end_to_end_ratio"] for r in rows] == pytest.approx([0.7, 0.85])
+    assert rows[0]["wall_beyond_tracking_s"] == pytest.approx(40.0 - 300 / 14.0)  # wall_s 40, tracking 2 x 7 FPS
+    text = (out / "keep_up.md").read_text()
+    assert "| keep up | walking | 10 | 23.30 dB |" in text and "| 0.85 |" in text
+    with pytest.raises(SystemExit, match="no finished runs"):
+        keep_up.main([f"empty={tmp_path / 'none'}", "--off", str(off), "--out", str(out)])
