@@ -238,6 +238,8 @@ def test_keep_up_ends_an_optimisation_once_a_newer_keyframe_waits(renderer):
         if len(calls) == 2:  # keyframe 0's first yield check (after 3 steps): wait until keyframe 1 is queued
             started.set()
             gate.wait()
+        if len(calls) == 3:  # keyframe 1's backlog decision: wait until finish() was called
+            mapper._finishing.wait()
         return original()
 
     mapper._keyframe_waiting = held
@@ -249,9 +251,9 @@ def test_keep_up_ends_an_optimisation_once_a_newer_keyframe_waits(renderer):
     gate.set()
     summary = mapper.finish()
     assert steps_before == 3  # keyframe 0 yielded to keyframe 1 at the first check, after the minimum of 3 steps
-    # keyframe 1 then yielded to finish(): at once if it was being optimised, else after 3 steps
+    # keyframe 1, the run's last, was taken up after finish(): it still got its minimum of 3 steps
     assert summary.keyframes == 2 and summary.optimised_keyframes == 2
-    assert 3 + 1 <= len(mapper.loss_history) <= 3 + 3
+    assert len(mapper.loss_history) == 3 + 3
 
 
 def test_keep_up_yields_at_once_to_finish_but_gives_the_last_keyframe_its_minimum(renderer):
@@ -276,9 +278,16 @@ def test_keep_up_yields_at_once_to_finish_but_gives_the_last_keyframe_its_minimu
 def test_keep_up_leaves_the_final_iterations_whole(renderer):
     mapper = _mapper(renderer, concurrent=True, keep_up=True, keep_up_min_iterations=2, iterations=50,
                      final_iterations=5)
+    original = mapper._keyframe_waiting
+
+    def after_finish():  # the worker takes the keyframe up only once finish() was called
+        mapper._finishing.wait()
+        return original()
+
+    mapper._keyframe_waiting = after_finish
     _run(mapper, count=1)
-    # the keyframe yielded to finish() after 1 step (it was being optimised) or 2 (it began after); then all 5
-    assert len(mapper.loss_history) - 5 in (1, 2)
+    # the keyframe, begun after tracking ended, got its minimum of 2 steps; then the final 5 ran whole
+    assert len(mapper.loss_history) == 2 + 5
 
 
 def test_keep_up_minimum_must_not_be_negative():
