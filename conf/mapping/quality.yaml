@@ -5,3 +5,6 @@ defaults:
   - _self_
 
 iterations: 20                # Adam steps per new keyframe
+keep_up_min_iterations: 20    # ... every one of them, also in a concurrent run, where the mapper then falls behind
+                              # and keeps a backlog as views only (the behaviour before keep_up); at the run's end the
+                              # optimisation in flight still stops at once, and the last keyframe gets its 20
