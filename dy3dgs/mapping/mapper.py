@@ -384,10 +384,10 @@ class Mapper:
         surface clearly in front of the rendered one (something new appeared). include_dynamic: seed (and flag)
         dynamic pixels too; None = `seed_dynamic`. measure_contribution: the render that decides this also books
         each Gaussian's blending weight in the view (`GaussianMap.record_contribution`), for pruning hidden ones."""
-        if len(self.gaussians) >= self.cfg.max_gaussians and not measure_contribution:
-            # a full map takes no seeds (they are cut to the room left, none): skip the render that picks them.
-            # A full run reaches the cap within its first keyframes, and the hole fill at finish() would render
-            # every keyframe for nothing (1.6 s of a 300-frame run).
+        room = max(0, self.cfg.max_gaussians - len(self.gaussians))  # the seeds are cut to this many
+        if room == 0 and not measure_contribution:
+            # a full map takes no seeds: skip the render that would pick them. A full run reaches the cap within
+            # its first keyframes, and the hole fill at finish() would render every keyframe for nothing.
             return
         depth = view.depth_np
         rendered = None
@@ -410,7 +410,6 @@ class Mapper:
                                  anchor=view.index, stride=self.cfg.seed_stride, where=where,
                                  include_dynamic=self.cfg.seed_dynamic if include_dynamic is None
                                  else include_dynamic, size=self.cfg.seed_size)
-        room = max(0, self.cfg.max_gaussians - len(self.gaussians))
         if len(seeds) > room:
             pick = np.sort(self._rng.choice(len(seeds), size=room, replace=False))
             seeds.means, seeds.radii = seeds.means[pick], seeds.radii[pick]

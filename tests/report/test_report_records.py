@@ -168,8 +168,8 @@ def test_cell_identity_leaves_out_the_map_settings_of_a_run_without_a_map():
            "renderer": {"name": "cpu"}}
     other_map = {**off, "mapping": {"enabled": False, "iterations": 6, "keep_up": True}, "loss": {"name": "uniform"}}
     assert records.cell_identity(off) == records.cell_identity(other_map)  # no map is built: nothing differs
-    assert records.cell_identity(off) != records.cell_identity(_cfg())  # ... but a run without a map is not one with
     on = {**off, "mapping": {"enabled": True, "iterations": 12}}
+    assert records.cell_identity(off) != records.cell_identity(on)  # ... but a run without a map is not one with
     assert records.cell_identity(on) != records.cell_identity({**on, "mapping": {"enabled": True, "iterations": 6}})
     assert records.cell_identity(on) != records.cell_identity({**on, "loss": {"name": "uniform"}})
     assert records.cell_identity({**off, "tracking": {"window": 9}}) != records.cell_identity(off)
