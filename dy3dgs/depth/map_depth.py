@@ -12,6 +12,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from dy3dgs import kernels
 from dy3dgs.depth.base import DepthContext, DepthSource
 from dy3dgs.registry import register
 from dy3dgs.types import Frame
@@ -71,7 +72,8 @@ def fill_holes_push_pull(depth: np.ndarray, levels: int) -> np.ndarray:
     known = depth > 0
     if levels <= 0 or known.all() or not known.any():
         return depth
-    inverse = np.where(known, 1.0 / np.maximum(depth, 1e-6), 0.0).astype(np.float32)
+    depth = np.ascontiguousarray(depth, dtype=np.float32)
+    inverse = kernels.inverse_where_known(depth)
     weight = known.astype(np.float32)
     pyramid = [(inverse, weight)]
     for _ in range(levels):
@@ -90,9 +92,6 @@ def fill_holes_push_pull(depth: np.ndarray, levels: int) -> np.ndarray:
     for inv, w in reversed(pyramid[:-1]):
         size = (inv.shape[1], inv.shape[0])
         up = cv2.resize(estimate, size, interpolation=cv2.INTER_NEAREST)
-        up_known = cv2.resize(known_coarse, size, interpolation=cv2.INTER_NEAREST) > 0
-        estimate = np.where(w > 0, inv, np.where(up_known, up, 0.0)).astype(np.float32)
-        known_coarse = ((w > 0) | up_known).astype(np.float32)
-    filled = np.where(estimate > 0, 1.0 / np.maximum(estimate, 1e-12), 0.0).astype(np.float32)
-    filled[known] = depth[known]
-    return filled
+        up_known = cv2.resize(known_coarse, size, interpolation=cv2.INTER_NEAREST)
+        estimate, known_coarse = kernels.pull_level(inv, w, up, up_known)
+    return kernels.depth_from_inverse(estimate, depth)

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from dy3dgs import kernels
+
 
 @dataclass
 class MaskInputs:
@@ -101,7 +103,7 @@ def clean_mask(mask: np.ndarray, open_px: int, close_px: int, min_area_px: int) 
         count, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
         keep = np.zeros(count, dtype=bool)
         keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_area_px
-        m = keep[labels].astype(np.uint8)
+        return kernels.lookup(labels, keep)
     return m.astype(bool)
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from dy3dgs import kernels
 from dy3dgs.errors import ConfigError
 from dy3dgs.masks.base import MaskInputs, MaskResult, MaskStrategy, clean_mask, robust_scale
 from dy3dgs.masks.residuals import MODEL_SELECTIONS, motion_residual
@@ -119,11 +120,14 @@ class FlowMask(MaskStrategy):
         `min_area_px` dropped; `mask` itself when `exit_margin_px` is null."""
         if self.exit_margin_px is None:
             return mask
-        # judged at the mask's pixels only: a mask is a few % of the frame
-        rows, cols = np.nonzero(mask)
-        leaving = self._leaving_at(inputs, rows, cols)
-        kept = mask.copy()
-        kept[rows[leaving], cols[leaving]] = False
+        # judged at the mask's pixels only (a mask is a few % of the frame), in one compiled pass
+        flow = np.ascontiguousarray(inputs.flow, dtype=np.float32)
+        if inputs.ego_flow is not None and inputs.ego_valid is not None:
+            ego, ego_valid = np.ascontiguousarray(inputs.ego_flow, dtype=np.float32), inputs.ego_valid
+        else:
+            ego, ego_valid = flow, np.zeros(mask.shape, dtype=bool)
+        kept = kernels.cut_leaving(np.ascontiguousarray(mask, dtype=bool), flow, ego,
+                                   np.ascontiguousarray(ego_valid), self.exit_margin_px)
         return clean_mask(kept, 0, 0, min_area_px)
 
     def binarise(self, raw: np.ndarray) -> np.ndarray:

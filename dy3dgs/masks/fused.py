@@ -85,6 +85,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from dy3dgs import kernels
 from dy3dgs.errors import ConfigError
 from dy3dgs.masks.base import MaskInputs, MaskResult, MaskStrategy, clean_mask
 from dy3dgs.masks.depth_mask import DepthMask, depth_segments
@@ -128,19 +129,10 @@ def pairwise_distances(features: np.ndarray) -> np.ndarray:
 
 
 def silhouette(dist: np.ndarray, labels: np.ndarray) -> float:
-    """Mean silhouette score of a clustering, from its (n, n) pairwise distances and (n,) labels."""
-    ks = np.unique(labels)
-    if len(ks) < 2:
-        return -1.0
-    mean_to = np.stack([dist[:, labels == k].mean(axis=1) for k in ks], axis=1)
-    own = np.searchsorted(ks, labels)
-    counts = np.array([(labels == k).sum() for k in ks])
-    a = mean_to[np.arange(len(labels)), own] * counts[own] / np.maximum(counts[own] - 1, 1)
-    mean_to[np.arange(len(labels)), own] = np.inf
-    b = mean_to.min(axis=1)
-    s = (b - a) / np.maximum(np.maximum(a, b), 1e-12)
-    s[counts[own] == 1] = 0.0
-    return float(s.mean())
+    """Mean silhouette score of a clustering, from its (n, n) pairwise distances and (n,) labels (compiled:
+    `kernels.silhouette`)."""
+    return float(kernels.silhouette(np.ascontiguousarray(dist, dtype=np.float32),
+                                    np.ascontiguousarray(labels, dtype=np.int32)))
 
 
 def kmeans(features: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

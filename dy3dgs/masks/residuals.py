@@ -16,6 +16,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from dy3dgs import kernels
 from dy3dgs.geometry import pixel_grid
 from dy3dgs.masks.base import sample_grid
 
@@ -27,15 +28,20 @@ def ego_residual(flow: np.ndarray, ego_flow: np.ndarray, ego_valid: np.ndarray) 
     return r
 
 
+def _epipolar_model(K: np.ndarray, T_c1_c0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(3x3 H = K R K^-1, (3,) K t) of a 4x4 relative pose, in float64: the epipolar residual's two terms."""
+    K = np.asarray(K, dtype=np.float64)
+    H = K @ T_c1_c0[:3, :3] @ np.linalg.inv(K)
+    return np.ascontiguousarray(H, dtype=np.float64), np.ascontiguousarray(K @ T_c1_c0[:3, 3], dtype=np.float64)
+
+
 def epipolar_residual_at(uv0: np.ndarray, target: np.ndarray, K: np.ndarray, T_c1_c0: np.ndarray) -> np.ndarray:
     """Depth-free residual of (n, 2) pixels of frame 0 whose flow lands at (n, 2) `target` -> (n,) float32 pixels.
 
     A static pixel x0 at unknown depth d lands in frame 1 on the projective segment from a = pi(K R K^-1 x0)
     (d = infinity) moving along `direction` as 1/d grows; the residual is the distance of the target from that
     half-line (for a pure rotation the segment is the point a itself)."""
-    R, t = T_c1_c0[:3, :3], T_c1_c0[:3, 3]
-    H = K @ R @ np.linalg.inv(K)
-    kt = K @ t
+    H, kt = _epipolar_model(K, T_c1_c0)
     u, v = uv0[:, 0].astype(np.float64), uv0[:, 1].astype(np.float64)
     m = [H[i, 0] * u + H[i, 1] * v + H[i, 2] for i in range(3)]
     m3 = np.where(np.abs(m[2]) < 1e-9, 1e-9, m[2])
@@ -145,14 +151,13 @@ def motion_residual(flow: np.ndarray, ego_flow: np.ndarray | None, ego_valid: np
     depth is known, the epipolar bound elsewhere when a pose is known, the model-free fit before any pose (its
     homography / fundamental matrix choice by `model_selection`, see `model_free_residual`)."""
     if ego_flow is not None and ego_valid is not None:
+        if T_c1_c0 is not None and K is not None:
+            H, kt = _epipolar_model(K, T_c1_c0)
+            return kernels.ego_residual_or_epipolar(np.ascontiguousarray(flow, dtype=np.float32),
+                                                    np.ascontiguousarray(ego_flow, dtype=np.float32),
+                                                    np.ascontiguousarray(ego_valid), H, kt)
         diff = flow - ego_flow
         residual = cv2.magnitude(np.ascontiguousarray(diff[..., 0]), np.ascontiguousarray(diff[..., 1]))
-        if T_c1_c0 is not None and K is not None:
-            rows, cols = np.nonzero(~ego_valid)
-            if len(rows):
-                uv0 = np.stack([cols, rows], axis=1).astype(np.float32)
-                residual[rows, cols] = epipolar_residual_at(uv0, uv0 + flow[rows, cols], K, T_c1_c0)
-            return residual
         if ego_valid.mean() > 0.5:
             residual[~ego_valid] = 0.0
             return residual
@@ -164,23 +169,10 @@ def motion_residual(flow: np.ndarray, ego_flow: np.ndarray | None, ego_valid: np
 def fast_ego_flow(depth: np.ndarray, K: np.ndarray, T_c1_c0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """`dy3dgs.geometry.ego_flow` in float32 (the tracker's hot path): HxW depth of frame 0, 4x4 relative pose ->
     ((H, W, 2) float32 flow, (H, W) bool valid)."""
-    h, w = depth.shape
-    u = np.arange(w, dtype=np.float32)[None, :]
-    v = np.arange(h, dtype=np.float32)[:, None]
-    x = (u - np.float32(K[0, 2])) / np.float32(K[0, 0])
-    y = (v - np.float32(K[1, 2])) / np.float32(K[1, 1])
-    R = T_c1_c0[:3, :3].astype(np.float32)
-    t = T_c1_c0[:3, 3].astype(np.float32)
-    d = depth.astype(np.float32, copy=False)
-    X = (R[0, 0] * x + R[0, 1] * y + R[0, 2]) * d + t[0]
-    Y = (R[1, 0] * x + R[1, 1] * y + R[1, 2]) * d + t[1]
-    Z = (R[2, 0] * x + R[2, 1] * y + R[2, 2]) * d + t[2]
-    valid = (d > 0) & (Z > 1e-6)
-    Zs = np.where(valid, Z, np.float32(1.0))
-    flow = np.empty((h, w, 2), dtype=np.float32)
-    flow[..., 0] = np.where(valid, np.float32(K[0, 0]) * X / Zs + np.float32(K[0, 2]) - u, 0.0)
-    flow[..., 1] = np.where(valid, np.float32(K[1, 1]) * Y / Zs + np.float32(K[1, 2]) - v, 0.0)
-    return flow, valid
+    return kernels.ego_flow(np.ascontiguousarray(depth, dtype=np.float32), np.float32(K[0, 0]), np.float32(K[1, 1]),
+                            np.float32(K[0, 2]), np.float32(K[1, 2]),
+                            np.ascontiguousarray(T_c1_c0[:3, :3], dtype=np.float32),
+                            np.ascontiguousarray(T_c1_c0[:3, 3], dtype=np.float32))
 
 
 def depth_consistency(depth0: np.ndarray, depth1: np.ndarray, K: np.ndarray, T_c1_c0: np.ndarray,

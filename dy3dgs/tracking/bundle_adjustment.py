@@ -4,7 +4,8 @@ Unknowns: the world-to-camera poses of the window's free keyframes (left increme
 T_cw <- exp(delta) T_cw) and the world points observed in at least two of the window's keyframes. Residuals:
 reprojection errors in pixels with a Huber loss (robust to the tracks that slipped onto a moving object or an
 occlusion boundary). The oldest keyframe is held fixed (gauge). The solver is Levenberg-Marquardt on iteratively
-reweighted (Huber) normal equations with analytic Jacobian blocks, the points eliminated by the Schur complement:
+reweighted (Huber) normal equations with analytic Jacobian blocks, the points eliminated by the Schur complement
+(summed in compiled loops: `normal_equations.bundle_damped_step`):
 a window of a few keyframes and hundreds of points costs a few milliseconds per iteration. (scipy's `least_squares(method="trf",
 loss="huber")` stalled far from the minimum on these problems - its trust region collapses on the scale gauge
 of a monocular window - where plain damped Gauss-Newton converges in two or three steps.)
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dy3dgs.geometry import invert, se3_exp
+from dy3dgs.tracking.normal_equations import bundle_damped_step, bundle_residuals
 
 
 @dataclass
@@ -80,57 +82,31 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
         anchor_xyz, anchor_w = np.zeros((len(multi), 3)), np.zeros(len(multi))
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
 
-    # observations come grouped by keyframe (frames in order), so each pose's are one contiguous block, and
     # a pose's rotation and translation are composed once per keyframe, not once per observation
-    moving = np.nonzero(obs_slot >= 0)[0]
-    slot_m, pidx_m = obs_slot[moving], point_index[moving]
-    slot_starts = np.searchsorted(slot_m, np.arange(n_pose + 1))
     frame_of_slot = np.array([frames.index(f) for f in free], dtype=np.int64)  # each free pose's row in frames
     R_frame0, t_frame0 = T_cw_stack[:, :3, :3], T_cw_stack[:, :3, 3]
     # per-point sums run over the observations sorted by point (every point has two or more of them)
     by_point = np.argsort(point_index, kind="stable")
-    point_starts = np.flatnonzero(np.r_[True, np.diff(point_index[by_point]) != 0])
-    # where each moving observation's 6x3 coupling block goes in the flattened (pose, 6, point, 3) layout
-    coupling_at = (((slot_m[:, None, None] * 6 + np.arange(6)[None, :, None]) * n_pts + pidx_m[:, None, None]) * 3
-                   + np.arange(3)[None, None, :]).ravel()
+    point_starts = np.r_[np.flatnonzero(np.r_[True, np.diff(point_index[by_point]) != 0]), n_obs]
+    frame_index, point_index = frame_index.astype(np.int64), point_index.astype(np.int64)
+    obs_slot, obs_uv = obs_slot.astype(np.int64), np.ascontiguousarray(obs_uv, dtype=np.float64)
 
     def unpack(x):
+        """Parameters -> ((n_frames, 3, 3) R and (n_frames, 3) t world -> camera, (n_pts, 3) points, the free
+        poses' (n_pose, 4, 4) increments)."""
         deltas = x[: 6 * n_pose].reshape(n_pose, 6)
-        pts = x[6 * n_pose:].reshape(n_pts, 3)
+        pts = np.ascontiguousarray(x[6 * n_pose:].reshape(n_pts, 3))
         incs = np.stack([se3_exp(d) for d in deltas]) if n_pose else np.zeros((0, 4, 4))
         R_frame, t_frame = R_frame0.copy(), t_frame0.copy()
         if n_pose:
             R_frame[frame_of_slot] = incs[:, :3, :3] @ R_frame0[frame_of_slot]
             t_frame[frame_of_slot] = (np.einsum("nij,nj->ni", incs[:, :3, :3], t_frame0[frame_of_slot])
                                       + incs[:, :3, 3])
-        R = R_frame[frame_index]
-        Y = (R @ pts[point_index][:, :, None])[:, :, 0] + t_frame[frame_index]
-        return R, Y, incs
+        return R_frame, t_frame, pts, incs
 
     def residuals(x):
-        _, Y, _ = unpack(x)
-        z = np.where(Y[:, 2] > 1e-6, Y[:, 2], 1e-6)
-        u = fx * Y[:, 0] / z + cx
-        v = fy * Y[:, 1] / z + cy
-        return np.stack([u - obs_uv[:, 0], v - obs_uv[:, 1]], axis=1).ravel()
-
-    def jacobian_blocks(x):
-        """Per-observation Jacobian blocks: (n_obs, 2, 3) w.r.t. the point, (n_moving, 2, 6) w.r.t. the pose."""
-        R, Y, _ = unpack(x)
-        X, Yy, z = Y[:, 0], Y[:, 1], np.where(Y[:, 2] > 1e-6, Y[:, 2], 1e-6)
-        duv_dY = np.zeros((n_obs, 2, 3))
-        duv_dY[:, 0, 0] = fx / z
-        duv_dY[:, 0, 2] = -fx * X / z**2
-        duv_dY[:, 1, 1] = fy / z
-        duv_dY[:, 1, 2] = -fy * Yy / z**2
-        # d(Y)/d(delta) = [I | -skew(Y)], so the pose block is [duv_dY | -duv_dY skew(Y)]
-        Ym, D = Y[moving], duv_dY[moving]
-        Js = np.empty((len(moving), 2, 6))
-        Js[:, :, :3] = D
-        Js[:, :, 3] = D[:, :, 2] * Ym[:, 1, None] - D[:, :, 1] * Ym[:, 2, None]
-        Js[:, :, 4] = D[:, :, 0] * Ym[:, 2, None] - D[:, :, 2] * Ym[:, 0, None]
-        Js[:, :, 5] = D[:, :, 1] * Ym[:, 0, None] - D[:, :, 0] * Ym[:, 1, None]
-        return duv_dY @ R, Js
+        R_frame, t_frame, pts, _ = unpack(x)
+        return bundle_residuals(R_frame, t_frame, pts, frame_index, point_index, obs_uv, fx, fy, cx, cy)
 
     def robust_cost(r, x):
         e = np.abs(r)
@@ -140,44 +116,11 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
 
     def damped_step(x, r, damping):
         """Levenberg-Marquardt step of the Huber-reweighted normal equations, points eliminated by the Schur
-        complement (their 3x3 blocks are independent), so only a 6 x free-poses system is solved densely."""
-        Jp, Js = jacobian_blocks(x)
-        e = np.abs(r).reshape(n_obs, 2)
-        w = np.where(e <= huber_px, 1.0, huber_px / np.maximum(e, 1e-12))
-        rr = r.reshape(n_obs, 2)
-        WJp = Jp * w[:, :, None]
-        C = np.add.reduceat((WJp.transpose(0, 2, 1) @ Jp)[by_point], point_starts, axis=0)
-        gp = np.add.reduceat((WJp.transpose(0, 2, 1) @ rr[:, :, None])[by_point, :, 0], point_starts, axis=0)
-        w2 = anchor_w**2
-        C += w2[:, None, None] * np.eye(3)
-        gp += w2[:, None] * (x[6 * n_pose:].reshape(n_pts, 3) - anchor_xyz)
-        C += damping * np.einsum("nii->ni", C)[:, :, None] * np.eye(3) + 1e-9 * np.eye(3)
-        C_inv = np.linalg.inv(C)
-        if not n_pose:
-            return -(C_inv @ gp[:, :, None])[:, :, 0].ravel()
-        WJs = Js * w[moving][:, :, None]
-        # each pose's observations are one block: its 6x6 normal block is one matrix product
-        A = np.stack([WJs[a:b].reshape(-1, 6).T @ Js[a:b].reshape(-1, 6)
-                      for a, b in zip(slot_starts[:-1], slot_starts[1:])])
-        gs = np.stack([WJs[a:b].reshape(-1, 6).T @ rr[moving[a:b]].ravel()
-                       for a, b in zip(slot_starts[:-1], slot_starts[1:])])
-        # pose-point coupling blocks B (6x3 per observation), laid out (pose, 6, point, 3) so that the Schur
-        # complement S = A - B C^-1 B^T is one matrix product of reshaped views
-        Bn = WJs.transpose(0, 2, 1) @ Jp[moving]
-        B2 = np.zeros(n_pose * 6 * n_pts * 3)
-        BC2 = np.zeros(n_pose * 6 * n_pts * 3)
-        B2[coupling_at] = Bn.ravel()
-        BC2[coupling_at] = (Bn @ C_inv[pidx_m]).ravel()
-        B2 = B2.reshape(6 * n_pose, 3 * n_pts)
-        BC2 = BC2.reshape(6 * n_pose, 3 * n_pts)
-        S = -(BC2 @ B2.T).reshape(n_pose, 6, n_pose, 6)
-        for i in range(n_pose):
-            S[i, :, i, :] += A[i] + damping * np.diag(np.diag(A[i])) + 1e-9 * np.eye(6)
-        rhs = -gs + (BC2 @ gp.ravel()).reshape(n_pose, 6)
-        ds = np.linalg.solve(S.reshape(6 * n_pose, 6 * n_pose), rhs.ravel()).reshape(n_pose, 6)
-        Bt_ds = (B2.T @ ds.ravel()).reshape(n_pts, 3)
-        dp = -(C_inv @ (gp + Bt_ds)[:, :, None])[:, :, 0]
-        return np.concatenate([ds.ravel(), dp.ravel()])
+        complement (their 3x3 blocks are independent), so only a 6 x free-poses system is solved densely
+        (`normal_equations.bundle_damped_step`)."""
+        R_frame, t_frame, pts, _ = unpack(x)
+        return bundle_damped_step(R_frame, t_frame, pts, frame_index, point_index, obs_slot, by_point,
+                                  point_starts, r, damping, huber_px, fx, fy, anchor_w, anchor_xyz, n_pose)
 
     r0 = residuals(x0)
     x, r, cost = x0, r0, robust_cost(r0, x0)
@@ -201,7 +144,7 @@ def local_bundle_adjustment(poses_wc: dict[int, np.ndarray], observations: dict[
                 break
     if not np.isfinite(x).all():
         return None
-    _, _, incs = unpack(x)
+    _, _, _, incs = unpack(x)
     refined = {f: poses_wc[f].copy() for f in frames}
     for f, i in pose_slot.items():
         refined[f] = invert(incs[i] @ T_cw0[f])

@@ -10,16 +10,13 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from dy3dgs import kernels
+
 
 def _splat_targets(values0: np.ndarray, flow: np.ndarray):
     """Non-zero pixels of an HxW map of frame t-1 and where the HxWx2 flow lands them in frame t (nearest pixel),
     those landing inside only -> (rows, cols, v, u)."""
-    h, w = values0.shape
-    rows, cols = np.nonzero(values0)
-    u = np.rint(cols + flow[rows, cols, 0]).astype(np.int64)
-    v = np.rint(rows + flow[rows, cols, 1]).astype(np.int64)
-    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    return rows[inside], cols[inside], v[inside], u[inside]
+    return kernels.splat_targets(np.ascontiguousarray(values0), np.ascontiguousarray(flow, dtype=np.float32))
 
 
 def _close(image: np.ndarray, close_px: int) -> np.ndarray:
@@ -40,9 +37,6 @@ def warp_map_forward(values0: np.ndarray, flow: np.ndarray, close_px: int = 5) -
     """Carry an HxW float map of frame t-1 (0 = nothing there) into frame t along the HxWx2 flow: each non-zero
     pixel is splatted to its nearest target pixel (the largest value wins where several land), then a grey
     closing fills the holes a stretching motion leaves. -> HxW float32."""
-    out = np.zeros(values0.shape, dtype=np.float32)
-    rows, cols, v, u = _splat_targets(values0, flow)
-    if len(v):
-        np.maximum.at(out, (v, u), values0[rows, cols].astype(np.float32))
-        out = _close(out, close_px)
-    return out
+    out = kernels.splat_max(np.ascontiguousarray(values0, dtype=np.float32),
+                            np.ascontiguousarray(flow, dtype=np.float32))
+    return _close(out, close_px) if out.any() else out

@@ -12,6 +12,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from dy3dgs import kernels
+
 
 class TrackSet:
     """Active tracks (positions at the processing resolution), their keyframe observations and 3D points."""
@@ -157,9 +159,12 @@ def render_point_depth(points_w: np.ndarray, T_wc: np.ndarray, K: np.ndarray, he
                        splat_px: int) -> np.ndarray:
     """Depth image of (m, 3) world points seen from T_wc: HxW float32 metres, 0 = unknown. Each point covers a
     (2 splat_px + 1)^2 square; the nearest point wins (z-buffer by dilating inverse depth)."""
-    depth = np.zeros((height, width), dtype=np.float32)
     if len(points_w) == 0:
-        return depth
+        return np.zeros((height, width), dtype=np.float32)
+    return kernels.point_depth_image(np.ascontiguousarray(points_w, dtype=np.float64),
+                                     np.ascontiguousarray(T_wc[:3, :3], dtype=np.float64),
+                                     np.ascontiguousarray(T_wc[:3, 3], dtype=np.float64), float(K[0, 0]),
+                                     float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), height, width, splat_px)
     R, t = T_wc[:3, :3], T_wc[:3, 3]
     pc = (points_w - t) @ R
     z = pc[:, 2]

@@ -15,6 +15,7 @@ import numpy as np
 
 from dy3dgs.geometry import se3_exp
 from dy3dgs.masks.base import sample_grid
+from dy3dgs.tracking.normal_equations import pose_huber_system
 
 
 @dataclass
@@ -165,19 +166,14 @@ def refine_pose_huber(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: 
     4x4 initial T (camera-0 points -> camera-1), (n, 3) points, (n, 2) observed pixels -> refined 4x4 T.
     Left perturbation T <- exp(delta) T, delta = (rho, omega)."""
     T = T.copy()
-    fx, fy = K[0, 0], K[1, 1]
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    pixels = np.ascontiguousarray(pixels, dtype=np.float64)
+    fx, fy, cx, cy = float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])
     for _ in range(iterations):
-        uv, Y = reprojection(T, points, K)
-        front = Y[:, 2] > 1e-6
-        if front.sum() < 6:
+        H, g, n_front = pose_huber_system(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]), points,
+                                          pixels, fx, fy, cx, cy, float(huber_px))
+        if n_front < 6:
             break
-        r = (uv - pixels)[front]
-        Ju, Jv = pose_jacobian_rows(Y[front], fx, fy)
-        norm = np.sqrt(r[:, 0] ** 2 + r[:, 1] ** 2)
-        weight = np.where(norm <= huber_px, 1.0, huber_px / np.maximum(norm, 1e-12))[:, None]
-        Juw, Jvw = Ju * weight, Jv * weight
-        H = Juw.T @ Ju + Jvw.T @ Jv + 1e-6 * np.eye(6)
-        g = Juw.T @ r[:, 0] + Jvw.T @ r[:, 1]
         delta = -np.linalg.solve(H, g)
         T = se3_exp(delta) @ T
         if np.linalg.norm(delta) < 1e-7:

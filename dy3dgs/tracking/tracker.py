@@ -26,6 +26,7 @@ from typing import Any, Callable
 import cv2
 import numpy as np
 
+from dy3dgs import kernels
 from dy3dgs.depth.base import DepthContext, DepthSource
 from dy3dgs.depth.map_depth import MapDepth, checked_render_fill, fill_holes_push_pull
 from dy3dgs.depth.sensor import SensorDepth
@@ -34,6 +35,7 @@ from dy3dgs.geometry import invert, rotation_angle_deg, so3_log
 from dy3dgs.masks.base import MaskInputs, MaskStrategy
 from dy3dgs.masks.colour_refine import refine_by_colour
 from dy3dgs.masks.residuals import fast_ego_flow
+from dy3dgs.tracking import normal_equations
 from dy3dgs.tracking.config import TrackerConfig
 from dy3dgs.tracking.initialisation import MonocularInitialiser
 from dy3dgs.tracking.keyframes import KeyframePolicy
@@ -131,6 +133,9 @@ class Tracker:
         self.reinitialisations = 0
         # rolling_shutter_estimate: frames whose bending was solved, and those where it was significant and kept
         self.bending_solves = self.bending_frames = 0
+        # the compiled loops, loaded (or compiled, once per machine) before the first timed frame
+        kernels.warm_up()
+        normal_equations.warm_up()
 
     # ----- public API --------------------------------------------------------------------------------------
     @property
