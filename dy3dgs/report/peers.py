@@ -108,7 +108,9 @@ def _summary(cells: list[PeerCell], seeds: list) -> PeerCell:
 
 def _fps_ratios(table: PeerTable) -> list[str]:
     """'<ours> / <peer>: 1.23x (median over 5 scene-seed pairs, timing group(s) g)' per pair of configurations that
-    were timed side by side on some scene and seed."""
+    were timed side by side on some scene and seed. Each scene and seed counts once, with its latest timing group
+    (group ids begin with the time the script started): a configuration keeps its cell identity across code
+    changes that leave its results alone (a faster tracker), so an earlier group timed older code."""
     lines = []
     for mine in [m for m in table.methods if m in table.ours]:
         for peer in [m for m in table.methods if m not in table.ours]:
@@ -117,10 +119,11 @@ def _fps_ratios(table: PeerTable) -> list[str]:
                 other = table.cells.get((scene, seed, peer))
                 if method != mine or other is None:
                     continue
-                for group_id in sorted(set(cell.fps_by_group) & set(other.fps_by_group)):
-                    if other.fps_by_group[group_id] > 0:
-                        ratios.append(cell.fps_by_group[group_id] / other.fps_by_group[group_id])
-                        groups.add(group_id)
+                shared = [g for g in set(cell.fps_by_group) & set(other.fps_by_group) if other.fps_by_group[g] > 0]
+                if shared:
+                    group_id = max(shared)
+                    ratios.append(cell.fps_by_group[group_id] / other.fps_by_group[group_id])
+                    groups.add(group_id)
             if ratios:
                 lines.append(f"{mine} / {peer}: {float(np.median(ratios)):.2f}x (median over {len(ratios)} "
                              f"scene-seed pairs, range {min(ratios):.2f}-{max(ratios):.2f}; timing group(s) "

@@ -266,8 +266,20 @@ SPEED_COLUMNS = (
 )
 
 
+def _latest_code(members):
+    """The runs of `members` made at the commit of their newest run. A configuration keeps its cell identity
+    across code changes that leave its results alone (a faster tracker), so its ATE may pool runs of several
+    commits, its speed may not."""
+    if "provenance.git_commit" not in members or "provenance.date" not in members:
+        return members
+    dates = members["provenance.date"].fillna("")
+    newest = members.loc[dates.idxmax(), "provenance.git_commit"] if len(members) else None
+    return members[members["provenance.git_commit"] == newest] if newest is not None else members
+
+
 def speed_table(frame, published: PublishedTable | None) -> Table:
-    """Rows = (configuration, data, device) over all their successful runs; columns = speed and memory fields."""
+    """Rows = (configuration, data, device) over the successful runs of their newest commit (`_latest_code`);
+    columns = speed and memory fields."""
     keys = [c.key for c in SPEED_COLUMNS]
     rows = _published_rows(published, keys)
     for row in rows:
@@ -279,7 +291,7 @@ def speed_table(frame, published: PublishedTable | None) -> Table:
         device = work["provenance.device"].fillna("?") if "provenance.device" in work else "?"
         work["_speed_row"] = work["_label"] + " on " + work["table_dataset"] + " [" + device + "]"
         for label in sorted(dict.fromkeys(work["_speed_row"])):
-            members = work[work["_speed_row"] == label]
+            members = _latest_code(work[work["_speed_row"] == label])
             cells = {}
             for key in keys:
                 values = members[key].tolist() if key in members else []
@@ -289,7 +301,8 @@ def speed_table(frame, published: PublishedTable | None) -> Table:
                 cells[key] = cell if cell.n else Cell()
             rows.append(Row(method=label, group=MEASURED_GROUP, published=False, cells=cells,
                             provenance=collate.provenance_of(members)))
-    notes = ["Mean ± std over the successful runs of each configuration on each kind of data and device; ranked "
+    notes = ["Mean ± std over the successful runs of each configuration on each kind of data and device, made at the "
+             "commit of its newest run (older code of the same configuration may have run at another speed); ranked "
              "only among rows on the same data and device. Mapping: ms per keyframe; network update: ms per frame "
              "in the pose/mask updates; GPU memory: CUDA peak allocated; Peak RSS: process resident high-water mark."]
     if published is not None:

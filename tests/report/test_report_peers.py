@@ -96,6 +96,19 @@ def test_the_fps_ratio_pairs_only_runs_of_the_same_timing_group(tmp_path):
                                 "0.50-0.50; timing group(s) new)"]
 
 
+def test_the_fps_ratio_takes_the_latest_timing_group_of_a_scene_and_seed(tmp_path):
+    """Timed twice side by side (the tracker got faster, its configuration and results the same): only the later
+    group counts, once."""
+    d = tmp_path / "records"
+    _run(d, "dy3dgs", 0, 0, 2.0, 10.0, timing_group="20261221T100000-dso")
+    _run(d, "dso", 0, 0, 1.0, 20.0, timing_group="20261221T100000-dso")
+    _run(d, "dy3dgs", 0, 1, 2.0, 15.0, timing_group="20261221T120000-dso")
+    _run(d, "dso", 0, 1, 1.0, 20.0, timing_group="20261221T120000-dso")
+    table = peers.build_peer_table(tables._frame([d]))
+    assert table.fps_ratios == ["Ours (fused+single_pass) / DSO: 0.75x (median over 1 scene-seed pairs, range "
+                                "0.75-0.75; timing group(s) 20261221T120000-dso)"]
+
+
 def test_only_our_monocular_tracking_only_runs_stand_beside_the_peer(records_dir):
     """DSO is monocular and has no map: an RGB-D run of ours, or one that built a Gaussian map, is not in the table
     (results/rgbd_vs_mono.md and the mapping results hold those)."""

@@ -271,6 +271,21 @@ def test_empty_records_still_give_the_published_tables(tmp_path):
     assert tables.main(["--records", str(tmp_path / "absent"), "--out", str(out)]) == 2
 
 
+def test_speed_rows_count_only_the_runs_of_their_newest_commit(tmp_path):
+    """The same configuration timed before and after a code change that kept its results: its ATE pools both
+    runs, its speed is the newer code's."""
+    d = tmp_path / "records"
+    _record(d, "synth_box", "fused", 0, 1.0, tracking_fps=10.0,
+            provenance={"git_commit": "a" * 40, "device": "cpu", "date": "2026-12-12T11:00:00+00:00"})
+    _record(d, "synth_box", "fused", 1, 3.0, tracking_fps=20.0,
+            provenance={"git_commit": "b" * 40, "device": "cpu", "date": "2026-12-13T11:00:00+00:00"})
+    speed = _csv(_table(d, "speed"))
+    assert float(speed.loc["Ours (fused+single_pass) on synthetic [cpu]", "tracking_fps_mean"]) == pytest.approx(20.0)
+    assert speed.loc["Ours (fused+single_pass) on synthetic [cpu]", "tracking_fps_n"] == "1"
+    ate = _csv(_table(d, "synthetic"))
+    assert float(ate.loc["Ours (fused+single_pass)", "synth_box_mean"]) == pytest.approx(2.0)
+
+
 def test_speed_rows_on_other_devices_are_not_ranked_together(tmp_path):
     d = tmp_path / "records"
     _record(d, "synth_box", "fused", 0, 1.0, tracking_fps=10.0)
