@@ -6,6 +6,11 @@ seed this writes held-out static PSNR, mapping ms per optimised keyframe, how ma
 tracking FPS inside the mapped run, its end-to-end FPS, and that end-to-end FPS over the tracking-only run's
 (the issue-13 target: at least 0.8). FPS are single runs on a shared 2-core machine: read them beside each other.
 
+Time the two interleaved, each mapped run followed at once by its tracking-only run
+(`scripts/keep_up_interleaved.sh OUT "0 1 2"`, then `--off OUT_off "LABEL=OUT_map"`). Sweeps run one after the other drift apart with the
+machine: the same code read 0.91 in two batches (`keep_up_compiled.md`) and 0.71 interleaved
+(`keep_up_interleaved.md`). The sweeps below are the batch form:
+
   DY3DGS_RECORDS=records/ku_off make ablation experiment=full_runs \\
       OVERRIDES="loss=paper mapping.enabled=false save_figures=false"
   DY3DGS_RECORDS=records/ku_fixed make ablation experiment=full_runs \\
