@@ -56,7 +56,7 @@ def ego_flow(depth: np.ndarray, fx: float, fy: float, cx: float, cy: float, R: n
 @njit(**_JIT)
 def epipolar_distance(u: float, v: float, tu: float, tv: float, H: np.ndarray, kt: np.ndarray) -> float:
     """Distance (px) of target (tu, tv) from the half-line on which a static pixel (u, v) of frame 0 lands in
-    frame 1 as its unknown inverse depth grows from 0 (`masks.residuals.epipolar_residual_at`): 3x3 float64
+    frame 1 as its unknown inverse depth grows from 0 (`masks.residuals.epipolar_residual`): 3x3 float64
     H = K R K^-1, (3,) kt = K t."""
     m0 = H[0, 0] * u + H[0, 1] * v + H[0, 2]
     m1 = H[1, 0] * u + H[1, 1] * v + H[1, 2]

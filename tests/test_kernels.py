@@ -13,7 +13,7 @@ import pytest
 
 from dy3dgs import kernels
 from dy3dgs.geometry import se3_exp
-from dy3dgs.masks.residuals import epipolar_residual_at, fast_ego_flow, motion_residual
+from dy3dgs.masks.residuals import epipolar_residual, fast_ego_flow, motion_residual
 
 H, W = 60, 80
 K = np.array([[70.0, 0.0, 39.6], [0.0, 68.0, 30.2], [0.0, 0.0, 1.0]])
@@ -55,6 +55,24 @@ def test_ego_flow_is_the_numpy_expression_bit_for_bit(rng):
     assert np.array_equal(flow, ref_flow)
 
 
+def _epipolar_numpy(uv0, target, K, T):
+    """Distance of (n, 2) targets from the half-lines on which (n, 2) static pixels of frame 0 land in frame 1."""
+    H = K @ T[:3, :3] @ np.linalg.inv(K)
+    kt = K @ T[:3, 3]
+    u, v = uv0[:, 0].astype(np.float64), uv0[:, 1].astype(np.float64)
+    m = [H[i, 0] * u + H[i, 1] * v + H[i, 2] for i in range(3)]
+    m3 = np.where(np.abs(m[2]) < 1e-9, 1e-9, m[2])
+    ax, ay = m[0] / m3, m[1] / m3
+    dx = (kt[0] * m3 - m[0] * kt[2]) / (m3 * m3)
+    dy = (kt[1] * m3 - m[1] * kt[2]) / (m3 * m3)
+    norm = np.sqrt(dx * dx + dy * dy)
+    safe = np.maximum(norm, 1e-12)
+    ux, uy = np.where(norm > 1e-9, dx / safe, 0.0), np.where(norm > 1e-9, dy / safe, 0.0)
+    vx, vy = target[:, 0] - ax, target[:, 1] - ay
+    along = np.maximum(vx * ux + vy * uy, 0.0)
+    return np.hypot(vx - along * ux, vy - along * uy).astype(np.float32)
+
+
 def test_motion_residual_is_the_ego_residual_where_valid_and_the_epipolar_bound_elsewhere(rng):
     depth = _depth(rng)
     T = se3_exp(rng.normal(size=6) * 0.05)
@@ -64,9 +82,14 @@ def test_motion_residual_is_the_ego_residual_where_valid_and_the_epipolar_bound_
     expected = np.sqrt(((flow - ego) ** 2).sum(axis=-1)).astype(np.float32)
     rows, cols = np.nonzero(~valid)
     uv0 = np.stack([cols, rows], axis=1).astype(np.float32)
-    expected[rows, cols] = epipolar_residual_at(uv0, uv0 + flow[rows, cols], K, T)
+    expected[rows, cols] = _epipolar_numpy(uv0, uv0 + flow[rows, cols], K, T)
     assert residual.dtype == np.float32
     np.testing.assert_allclose(residual, expected, rtol=1e-6, atol=1e-6)
+    # without any depth, every pixel gets the epipolar bound
+    every = np.stack(np.meshgrid(np.arange(W), np.arange(H)), axis=-1).reshape(-1, 2).astype(np.float32)
+    np.testing.assert_allclose(epipolar_residual(flow, K, T),
+                               _epipolar_numpy(every, every + flow.reshape(-1, 2), K, T).reshape(H, W),
+                               rtol=1e-6, atol=1e-6)
 
 
 def test_splat_targets_are_the_rounded_landing_pixels_inside_the_image(rng):

@@ -100,20 +100,18 @@ class FlowMask(MaskStrategy):
         (a mover at the border leaves the view too)."""
         if self.exit_margin_px is None:
             return None
-        h, w = inputs.flow.shape[:2]
-        rows, cols = np.divmod(np.arange(h * w), w)
-        return self._leaving_at(inputs, rows, cols).reshape(h, w)
+        everywhere = np.ones(inputs.flow.shape[:2], dtype=bool)
+        return ~self._cut_leaving(everywhere, inputs)
 
-    def _leaving_at(self, inputs: MaskInputs, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """(n,) bool: do the frame t-1 pixels at (n,) `rows`, `cols` leave the view (`leaving_view`'s test)?"""
-        h, w = inputs.flow.shape[:2]
-        motion = inputs.flow[rows, cols]
+    def _cut_leaving(self, mask: np.ndarray, inputs: MaskInputs) -> np.ndarray:
+        """HxW bool `mask` less its pixels that leave the view (`leaving_view`'s test, `kernels.cut_leaving`)."""
+        flow = np.ascontiguousarray(inputs.flow, dtype=np.float32)
         if inputs.ego_flow is not None and inputs.ego_valid is not None:
-            motion = np.where(inputs.ego_valid[rows, cols, None], inputs.ego_flow[rows, cols], motion)
-        m = np.float32(self.exit_margin_px)
-        u = cols.astype(np.float32) + motion[:, 0]
-        v = rows.astype(np.float32) + motion[:, 1]
-        return (u < m) | (u > w - 1 - m) | (v < m) | (v > h - 1 - m)
+            ego, ego_valid = np.ascontiguousarray(inputs.ego_flow, dtype=np.float32), inputs.ego_valid
+        else:
+            ego, ego_valid = flow, np.zeros(mask.shape, dtype=bool)
+        return kernels.cut_leaving(np.ascontiguousarray(mask, dtype=bool), flow, ego, np.ascontiguousarray(ego_valid),
+                                   self.exit_margin_px)
 
     def without_leaving(self, mask: np.ndarray, inputs: MaskInputs, min_area_px: int) -> np.ndarray:
         """HxW bool `mask` less the pixels leaving the view (`leaving_view`), with the blobs then smaller than
@@ -121,14 +119,7 @@ class FlowMask(MaskStrategy):
         if self.exit_margin_px is None:
             return mask
         # judged at the mask's pixels only (a mask is a few % of the frame), in one compiled pass
-        flow = np.ascontiguousarray(inputs.flow, dtype=np.float32)
-        if inputs.ego_flow is not None and inputs.ego_valid is not None:
-            ego, ego_valid = np.ascontiguousarray(inputs.ego_flow, dtype=np.float32), inputs.ego_valid
-        else:
-            ego, ego_valid = flow, np.zeros(mask.shape, dtype=bool)
-        kept = kernels.cut_leaving(np.ascontiguousarray(mask, dtype=bool), flow, ego,
-                                   np.ascontiguousarray(ego_valid), self.exit_margin_px)
-        return clean_mask(kept, 0, 0, min_area_px)
+        return clean_mask(self._cut_leaving(mask, inputs), 0, 0, min_area_px)
 
     def binarise(self, raw: np.ndarray) -> np.ndarray:
         h, w = raw.shape

@@ -35,32 +35,16 @@ def _epipolar_model(K: np.ndarray, T_c1_c0: np.ndarray) -> tuple[np.ndarray, np.
     return np.ascontiguousarray(H, dtype=np.float64), np.ascontiguousarray(K @ T_c1_c0[:3, 3], dtype=np.float64)
 
 
-def epipolar_residual_at(uv0: np.ndarray, target: np.ndarray, K: np.ndarray, T_c1_c0: np.ndarray) -> np.ndarray:
-    """Depth-free residual of (n, 2) pixels of frame 0 whose flow lands at (n, 2) `target` -> (n,) float32 pixels.
+def epipolar_residual(flow: np.ndarray, K: np.ndarray, T_c1_c0: np.ndarray) -> np.ndarray:
+    """Depth-free residual of every pixel: HxWx2 float flow -> HxW float32 pixels (`kernels.epipolar_distance`).
 
     A static pixel x0 at unknown depth d lands in frame 1 on the projective segment from a = pi(K R K^-1 x0)
-    (d = infinity) moving along `direction` as 1/d grows; the residual is the distance of the target from that
-    half-line (for a pure rotation the segment is the point a itself)."""
+    (d = infinity) moving towards the epipole as 1/d grows; the residual is the distance of the flow's target from
+    that half-line (for a pure rotation the segment is the point a itself)."""
     H, kt = _epipolar_model(K, T_c1_c0)
-    u, v = uv0[:, 0].astype(np.float64), uv0[:, 1].astype(np.float64)
-    m = [H[i, 0] * u + H[i, 1] * v + H[i, 2] for i in range(3)]
-    m3 = np.where(np.abs(m[2]) < 1e-9, 1e-9, m[2])
-    ax, ay = m[0] / m3, m[1] / m3
-    dx = (kt[0] * m3 - m[0] * kt[2]) / (m3 * m3)
-    dy = (kt[1] * m3 - m[1] * kt[2]) / (m3 * m3)
-    norm = np.sqrt(dx * dx + dy * dy)
-    safe = np.maximum(norm, 1e-12)
-    ux, uy = np.where(norm > 1e-9, dx / safe, 0.0), np.where(norm > 1e-9, dy / safe, 0.0)
-    vx, vy = target[:, 0] - ax, target[:, 1] - ay
-    along = np.maximum(vx * ux + vy * uy, 0.0)
-    return np.hypot(vx - along * ux, vy - along * uy).astype(np.float32)
-
-
-def epipolar_residual(flow: np.ndarray, K: np.ndarray, T_c1_c0: np.ndarray) -> np.ndarray:
-    """`epipolar_residual_at` for every pixel: HxWx2 flow -> HxW float32 pixels."""
-    h, w = flow.shape[:2]
-    uv0 = pixel_grid(h, w).reshape(-1, 2)
-    return epipolar_residual_at(uv0, uv0 + flow.reshape(-1, 2), K, T_c1_c0).reshape(h, w)
+    flow = np.ascontiguousarray(flow, dtype=np.float32)
+    # no pixel has an ego flow: the kernel's epipolar branch everywhere
+    return kernels.ego_residual_or_epipolar(flow, flow, np.zeros(flow.shape[:2], dtype=bool), H, kt)
 
 
 def _homography_error(H: np.ndarray, x0: np.ndarray, uv1: np.ndarray) -> np.ndarray:

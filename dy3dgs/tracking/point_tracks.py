@@ -158,26 +158,10 @@ class TrackSet:
 def render_point_depth(points_w: np.ndarray, T_wc: np.ndarray, K: np.ndarray, height: int, width: int,
                        splat_px: int) -> np.ndarray:
     """Depth image of (m, 3) world points seen from T_wc: HxW float32 metres, 0 = unknown. Each point covers a
-    (2 splat_px + 1)^2 square; the nearest point wins (z-buffer by dilating inverse depth)."""
+    (2 splat_px + 1)^2 square; the nearest point wins (a z-buffer on inverse depth: `kernels.point_depth_image`)."""
     if len(points_w) == 0:
         return np.zeros((height, width), dtype=np.float32)
     return kernels.point_depth_image(np.ascontiguousarray(points_w, dtype=np.float64),
                                      np.ascontiguousarray(T_wc[:3, :3], dtype=np.float64),
                                      np.ascontiguousarray(T_wc[:3, 3], dtype=np.float64), float(K[0, 0]),
                                      float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), height, width, splat_px)
-    R, t = T_wc[:3, :3], T_wc[:3, 3]
-    pc = (points_w - t) @ R
-    z = pc[:, 2]
-    front = z > 1e-3
-    pc, z = pc[front], z[front]
-    u = np.rint(K[0, 0] * pc[:, 0] / z + K[0, 2]).astype(np.int64)
-    v = np.rint(K[1, 1] * pc[:, 1] / z + K[1, 2]).astype(np.int64)
-    inside = (u >= 0) & (u < width) & (v >= 0) & (v < height)
-    u, v, z = u[inside], v[inside], z[inside]
-    inv = np.zeros((height, width), dtype=np.float32)
-    order = np.argsort(-z)
-    inv[v[order], u[order]] = 1.0 / z[order]
-    if splat_px > 0:
-        inv = cv2.dilate(inv, np.ones((2 * splat_px + 1, 2 * splat_px + 1), np.uint8))
-    np.divide(1.0, inv, out=depth, where=inv > 0)
-    return depth
