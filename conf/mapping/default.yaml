@@ -7,6 +7,7 @@ window: 4                     # latest keyframes optimised together
 views_per_iteration: 1        # keyframes rendered per step: newest + random others of the window (0 = all);
                               # 1: the newest on even steps, another window keyframe on odd ones
 past_views: 1                 # random keyframes older than the window added per step, so the map does not forget
+past_view_scale: 1.0          # ... rendered at this fraction of the mapping resolution (1 = full)
 resolution: [320, 240]        # mapping resolution [width, height] (null = the frames' own)
 seed_stride: 2                # new Gaussians on every n-th pixel (per axis) of unexplained static pixels
 seed_size: 0.5                # sigma of a new Gaussian, in units of the seed spacing at its depth

@@ -69,7 +69,9 @@ class MappingSummary:
 class _MappingView:
     """A keyframe at mapping resolution, as torch tensors: rgb (H,W,3) [0,1], depth (H,W) the depth loss's target
     (0 = none), dynamic (H,W) bool, viewmat (4,4) world-to-camera, K (3,3); plus the numpy originals needed for
-    seeding and observation (depth_np: the keyframe's depth, also where it is no loss target)."""
+    seeding and observation (depth_np: the keyframe's depth, also where it is no loss target). `coarse` is the
+    same view at `past_view_scale` of the mapping resolution (None at scale 1), for the steps that render it as
+    a past view."""
 
     index: int
     rgb: torch.Tensor
@@ -81,6 +83,19 @@ class _MappingView:
     rgb_u8: np.ndarray
     depth_np: np.ndarray
     dynamic_np: np.ndarray
+    coarse: "_CoarseView | None" = None
+
+
+@dataclass
+class _CoarseView:
+    """A keyframe's loss targets at a reduced mapping resolution (h, w): rgb (h,w,3) [0,1] (area mean), depth
+    (h,w) (nearest: 0 stays unknown, no mixing across depth edges), dynamic (h,w) bool (dynamic where any full
+    pixel under it is), K (3,3) in the renderer's convention."""
+
+    rgb: torch.Tensor
+    depth: torch.Tensor
+    dynamic: torch.Tensor
+    K: torch.Tensor
 
 
 @dataclass(frozen=True)
@@ -91,7 +106,8 @@ class MappingSettings:
     iterations: int = 12  # Adam steps per new keyframe
     window: int = 4  # latest keyframes optimised together
     views_per_iteration: int = 1  # views per step: newest + random others of the window (0 = all; 1: alternate)
-    past_views: int = 1  # random keyframes older than the window added per step
+    past_views: int = 1  # random keyframes older than the window added per step ...
+    past_view_scale: float = 1.0  # ... rendered at this fraction of the mapping resolution (1 = full)
     resolution: tuple | list | None = (320, 240)  # mapping [width, height]; None = the frames' own
     seed_stride: int = 2  # new Gaussians on every n-th pixel (per axis) of unexplained static pixels
     seed_size: float = 0.5  # sigma of a new Gaussian in units of the seed spacing at its depth
@@ -144,6 +160,9 @@ class MappingSettings:
         if self.train_crop is not None and (len(self.train_crop) != 2 or min(self.train_crop) < 8):
             raise ConfigError(f"mapping.train_crop={list(self.train_crop)} must be [width, height] in pixels, "
                               "or null")
+        if not 0.0 < float(self.past_view_scale) <= 1.0:
+            raise ConfigError(f"mapping.past_view_scale={self.past_view_scale} must be in (0, 1] (1 = past views at "
+                              "the full mapping resolution)")
         if self.keep_up_min_iterations < 0:
             raise ConfigError(f"mapping.keep_up_min_iterations={self.keep_up_min_iterations} must be >= 0")
         if self.seed_stride < 1 or self.seed_size <= 0:
@@ -376,7 +395,22 @@ class Mapper:
             depth=torch.from_numpy(target), dynamic=torch.from_numpy(mask),
             viewmat=torch.from_numpy(np.linalg.inv(T_wc).astype(np.float32)),
             K=_renderer_K(self.map_intrinsics), T_wc=T_wc,
-            rgb_u8=rgb, depth_np=depth, dynamic_np=mask)
+            rgb_u8=rgb, depth_np=depth, dynamic_np=mask, coarse=self._coarse_view(rgb, target, mask))
+
+    def _coarse_view(self, rgb: np.ndarray, depth_target: np.ndarray, mask: np.ndarray) -> _CoarseView | None:
+        """A view's targets at `past_view_scale` of the mapping resolution (None at 1). Arguments at the mapping
+        resolution: rgb HxWx3 uint8, depth_target HxW metres (0 = none), mask HxW bool."""
+        scale = float(self.cfg.past_view_scale)
+        if scale >= 1.0:
+            return None
+        W, H = self.map_intrinsics.width, self.map_intrinsics.height
+        w, h = max(8, round(W * scale)), max(8, round(H * scale))
+        small_rgb = cv2.resize(rgb, (w, h), interpolation=cv2.INTER_AREA)
+        small_depth = cv2.resize(depth_target, (w, h), interpolation=cv2.INTER_NEAREST)
+        small_mask = cv2.resize(mask.astype(np.uint8) * 255, (w, h), interpolation=cv2.INTER_AREA) > 0
+        return _CoarseView(rgb=torch.from_numpy(small_rgb.astype(np.float32) / 255.0),
+                           depth=torch.from_numpy(np.ascontiguousarray(small_depth)),
+                           dynamic=torch.from_numpy(small_mask), K=_renderer_K(self.map_intrinsics.resized(w, h)))
 
     def _seed(self, view: _MappingView, include_dynamic: bool | None = None,
               measure_contribution: bool = False) -> None:
@@ -416,11 +450,11 @@ class Mapper:
             seeds.colors, seeds.born_dynamic = seeds.colors[pick], seeds.born_dynamic[pick]
         self.gaussians.add(seeds)
 
-    def _pick_views(self, window: list[int], step: int) -> list[int]:
-        """Keyframes to render at optimisation step `step`: the newest plus random others of the window, up to
-        `views_per_iteration` (0 = all); with one view per step, the newest on even steps and a random other
-        window keyframe on odd ones, so the whole window is still optimised. Plus `past_views` random keyframes
-        older than the window."""
+    def _pick_views(self, window: list[int], step: int) -> tuple[list[int], list[int]]:
+        """Keyframes to render at optimisation step `step`, as (window views, past views): the newest plus random
+        others of the window, up to `views_per_iteration` (0 = all); with one view per step, the newest on even
+        steps and a random other window keyframe on odd ones, so the whole window is still optimised. Past views:
+        `past_views` random keyframes older than the window."""
         newest, rest = window[-1], window[:-1]
         count = len(window) if self.cfg.views_per_iteration <= 0 else min(self.cfg.views_per_iteration, len(window))
         if count == 1 and rest and step % 2 == 1:
@@ -428,9 +462,10 @@ class Mapper:
         else:
             chosen = [newest] + list(self._choose(rest, count - 1))
         older = window[0]
+        past = []
         if self.cfg.past_views > 0 and older > 0:
-            chosen += list(self._choose(list(range(older)), min(self.cfg.past_views, older)))
-        return [int(i) for i in chosen]
+            past = list(self._choose(list(range(older)), min(self.cfg.past_views, older)))
+        return [int(i) for i in chosen], [int(i) for i in past]
 
     def _choose(self, candidates: list[int], count: int) -> list[int]:
         """`count` distinct views of `candidates`: uniformly, or (error_weighted_views) with probability
@@ -481,31 +516,15 @@ class Mapper:
         good = self.gaussians.snapshot()
         after_tracking = self._finishing.is_set()  # begun once tracking had ended (the run's last keyframe)
         for step in range(iterations):
-            picks = self._pick_views(window, step)
-            views = [self._views[i] for i in picks]
-            # Every view of a step is rendered at one crop size (the rasterizer takes one image size); a crop
-            # is the same camera with its principal point moved, so its pixels are the full view's pixels.
-            crops = [self._crop_for(v) for v in views]
-            width, height = crops[0][2], crops[0][3]
-            Ks = []
-            for v, (x0, y0, _, _) in zip(views, crops):
-                K = v.K.clone()
-                K[0, 2] -= x0
-                K[1, 2] -= y0
-                Ks.append(K)
+            recent, past = self._pick_views(window, step)
             g = self.gaussians.activated()
-            colors, alphas, _ = self.renderer.rasterize(
-                g["means"], g["quats"], g["scales"], g["opacities"], g["colors"],
-                torch.stack([v.viewmat for v in views]), torch.stack(Ks), width, height, render_mode="RGB+D")
-            total = 0.0
-            for c, (number, view, (x0, y0, _, _)) in enumerate(zip(picks, views, crops)):
-                rows, cols = slice(y0, y0 + height), slice(x0, x0 + width)
-                loss, _ = self.loss(self._exposed(colors[c, ..., :3], number), colors[c, ..., 3],
-                                    alphas[c, ..., 0], view.rgb[rows, cols], view.depth[rows, cols],
-                                    view.dynamic[rows, cols])
-                self._view_loss[number] = float(loss.detach())
-                total = total + loss
-            total = total / len(views)
+            losses = self._window_view_losses(g, recent)
+            if past and self.cfg.past_view_scale < 1.0:
+                # past views only keep the map from forgetting: at half the resolution a quarter of the cost
+                losses += self._coarse_view_losses(g, past)
+            elif past:
+                losses = self._window_view_losses(g, recent + past)
+            total = sum(losses) / len(losses)
             if not bool(torch.isfinite(total)):
                 good = self._recover(good, "loss")
                 continue
@@ -524,6 +543,50 @@ class Mapper:
             self.loss_history.append(float(total.detach()))
             if may_yield and self._should_yield(step + 1, after_tracking):
                 break
+
+    def _window_view_losses(self, g: dict[str, torch.Tensor], picks: list[int]) -> list[torch.Tensor]:
+        """One rasterize call over the views `picks` at the mapping resolution (or this step's training crops)
+        -> their losses (scalar tensors), each also booked as the view's last loss."""
+        views = [self._views[i] for i in picks]
+        # Every view of a call is rendered at one crop size (the rasterizer takes one image size); a crop is the
+        # same camera with its principal point moved, so its pixels are the full view's pixels.
+        crops = [self._crop_for(v) for v in views]
+        width, height = crops[0][2], crops[0][3]
+        Ks = []
+        for v, (x0, y0, _, _) in zip(views, crops):
+            K = v.K.clone()
+            K[0, 2] -= x0
+            K[1, 2] -= y0
+            Ks.append(K)
+        colors, alphas, _ = self.renderer.rasterize(
+            g["means"], g["quats"], g["scales"], g["opacities"], g["colors"],
+            torch.stack([v.viewmat for v in views]), torch.stack(Ks), width, height, render_mode="RGB+D")
+        losses = []
+        for c, (number, view, (x0, y0, _, _)) in enumerate(zip(picks, views, crops)):
+            rows, cols = slice(y0, y0 + height), slice(x0, x0 + width)
+            losses.append(self._view_loss_of(number, colors[c], alphas[c], view.rgb[rows, cols],
+                                             view.depth[rows, cols], view.dynamic[rows, cols]))
+        return losses
+
+    def _coarse_view_losses(self, g: dict[str, torch.Tensor], picks: list[int]) -> list[torch.Tensor]:
+        """Like `_window_view_losses`, the whole views at `past_view_scale` of the mapping resolution."""
+        coarse = [self._views[i].coarse for i in picks]
+        height, width = coarse[0].dynamic.shape
+        colors, alphas, _ = self.renderer.rasterize(
+            g["means"], g["quats"], g["scales"], g["opacities"], g["colors"],
+            torch.stack([self._views[i].viewmat for i in picks]), torch.stack([c.K for c in coarse]), width, height,
+            render_mode="RGB+D")
+        return [self._view_loss_of(number, colors[c], alphas[c], view.rgb, view.depth, view.dynamic)
+                for c, (number, view) in enumerate(zip(picks, coarse))]
+
+    def _view_loss_of(self, number: int, colors: torch.Tensor, alphas: torch.Tensor, rgb: torch.Tensor,
+                      depth: torch.Tensor, dynamic: torch.Tensor) -> torch.Tensor:
+        """The loss of view `number`'s render (colors (h,w,4) RGB + accumulated depth, alphas (h,w,1)) against
+        its targets; booked as the view's last loss (error_weighted_views)."""
+        loss, _ = self.loss(self._exposed(colors[..., :3], number), colors[..., 3], alphas[..., 0], rgb, depth,
+                            dynamic)
+        self._view_loss[number] = float(loss.detach())
+        return loss
 
     def _should_yield(self, steps_done: int, after_tracking: bool) -> bool:
         """keep_up: whether a keyframe's optimisation should end after `steps_done` steps. Tracking does not wait

@@ -39,6 +39,8 @@ def main() -> None:
     parser.add_argument("--out", required=True)
     parser.add_argument("--title", required=True)
     parser.add_argument("--command", required=True, help="the bench.py command(s) that made the runs")
+    parser.add_argument("--how", default="the runs ran one at a time, back to back",
+                        help="how the runs shared the machine (the table's last line says it)")
     args = parser.parse_args()
     lines = [f"<!-- written by python results/mapping/make_run_table.py; edit the command, not the table -->",
              f"# {args.title}", "", "Runs made with:", "", *[f"    {c}" for c in args.command.split(";")], "",
@@ -48,8 +50,7 @@ def main() -> None:
         label, _, folder = spec.rpartition("=")  # labels may hold "=" (an override), paths do not
         metrics = json.loads((Path(folder) / "metrics.json").read_text())
         lines.append(row(label, metrics))
-    lines += ["", f"Load average (1 min) when the table was written: {os.getloadavg()[0]:.1f}; the runs ran one at a "
-                  "time, back to back."]
+    lines += ["", f"Load average (1 min) when the table was written: {os.getloadavg()[0]:.1f}; {args.how}."]
     out = Path(args.out)
     tmp = out.with_suffix(out.suffix + ".tmp")
     tmp.write_text("\n".join(lines) + "\n")

@@ -409,3 +409,44 @@ def test_the_trackers_own_map_depth_seeds_the_map_but_is_no_depth_loss_target(re
         view = mapper._views[-1]
         assert len(mapper.gaussians) > 100 and view.depth_np.max() > 0
         assert bool((view.depth > 0).any()) == supervised
+
+
+class _SizeSpy:
+    """A renderer that records the (cameras, width, height) of each rasterize call and passes it on."""
+
+    def __init__(self, inner):
+        self.inner, self.calls = inner, []
+
+    def rasterize(self, means, quats, scales, opacities, colors, viewmats, Ks, width, height, **kw):
+        self.calls.append((len(viewmats), width, height))
+        return self.inner.rasterize(means, quats, scales, opacities, colors, viewmats, Ks, width, height, **kw)
+
+
+def test_past_views_at_half_scale_are_rendered_at_half_the_resolution_and_still_fit(renderer):
+    spy = _SizeSpy(renderer)
+    mapper = Mapper(scene.intrinsics(), spy, registry.build("loss", "paper"),
+                    **{**SMALL, "concurrent": False, "window": 2, "views_per_iteration": 1, "past_view_scale": 0.5})
+    _run(mapper, count=4)
+    # from the third keyframe on a step has a past view: one window-view call at 32x24, one past-view call at 16x12
+    assert (1, 16, 12) in spy.calls and (1, 32, 24) in spy.calls
+    assert not any(width not in (16, 32) for _, width, _ in spy.calls)
+    coarse = mapper._views[0].coarse
+    assert coarse.rgb.shape == (12, 16, 3) and coarse.dynamic.shape == (12, 16)
+    assert coarse.K[0, 0] == pytest.approx(mapper._views[0].K[0, 0] / 2)
+    rgb, _, alpha = mapper.render(scene.camera_pose(1), scene.intrinsics())
+    truth, _, _ = scene.render_truth(scene.intrinsics(), scene.camera_pose(1), None)
+    assert alpha[4:-4, 4:-4].mean() > 0.9
+    assert np.abs(rgb[4:-4, 4:-4].astype(float) - truth[4:-4, 4:-4]).mean() < 25
+
+
+def test_past_views_at_full_scale_share_one_call_with_the_window_views(renderer):
+    spy = _SizeSpy(renderer)
+    mapper = Mapper(scene.intrinsics(), spy, registry.build("loss", "paper"),
+                    **{**SMALL, "concurrent": False, "window": 2, "views_per_iteration": 1})
+    _run(mapper, count=4)
+    assert (2, 32, 24) in spy.calls and mapper._views[0].coarse is None
+
+
+def test_past_view_scale_must_be_a_fraction():
+    with pytest.raises(Exception, match="past_view_scale"):
+        Mapper(scene.intrinsics(), None, registry.build("loss", "paper"), **{**SMALL, "past_view_scale": 1.5})
