@@ -91,5 +91,3 @@ track_refinement:           # re-measure the flow-chained tracks against the lat
                             # become BA observations; ~10 % faster, measured 3-8 % worse ATE on all five scenes)
   exposure_tolerance: 0.05  # a current image brighter or darker than its keyframe by more than this gain (median of
                             # the tracks' 9x9 patches) is scaled to the keyframe's exposure before LK (null = never)
-  backward_skip_below_px: 0.0  # tracks that forward LK moved less than this (processing px) from their chained
-                            # position skip the every-frame backward check (0 = check all)

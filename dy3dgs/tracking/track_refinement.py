@@ -28,10 +28,7 @@ class TrackRefinementConfig:
     observations for the bundle adjustment and triangulation; in between, a slip that stays within
     max_correction_px meets only the robust pose solve); exposure_tolerance: where the current image is brighter
     or darker than the reference by more than this relative gain (median over the tracks' patches), it is scaled
-    to the reference's exposure before LK, which assumes constant brightness (null = never);
-    backward_skip_below_px: on the every-frame check, tracks that the forward LK moved less than this from their
-    chained position (processing pixels) skip the backward LK, since two measurements (the flow chain and LK
-    from the keyframe) already agree on them (0 = check every track)."""
+    to the reference's exposure before LK, which assumes constant brightness (null = never)."""
 
     enabled: bool = True
     window_px: int = 11
@@ -43,7 +40,6 @@ class TrackRefinementConfig:
     epsilon_px: float = 0.03
     backward_every_frame: bool = True
     exposure_tolerance: float | None = 0.05
-    backward_skip_below_px: float = 0.0
 
     @property
     def window(self) -> tuple[int, int]:
@@ -157,17 +153,12 @@ def refine_from_reference(reference_gray: np.ndarray, current_gray: np.ndarray, 
                                              maxLevel=config.levels, criteria=config.criteria,
                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
     measured = status.ravel().astype(bool)
-    new_uv = (p1.reshape(-1, 2).astype(np.float64) + 0.5) / scale - 0.5
-    correction = np.linalg.norm(new_uv - chained_uv[finite], axis=1)
     back_error = np.zeros(len(p0))
     if backward and config.backward_px > 0:
-        # the backward LK is a third of the refinement's time; where forward LK left the chain's position be,
-        # it rarely disagrees (0.1-0.4 % of such tracks fail it, against 1.6-3.1 % of all: tuning seeds 10)
-        check = measured & (correction >= config.backward_skip_below_px)
-        if check.any():
-            status_back, error = _backward_error(reference_gray, current_gray, p0[check], p1[check], scale, config)
-            back_error[check] = error
-            measured[np.flatnonzero(check)[~status_back]] = False
+        status_back, back_error = _backward_error(reference_gray, current_gray, p0, p1, scale, config)
+        measured &= status_back
+    new_uv = (p1.reshape(-1, 2).astype(np.float64) + 0.5) / scale - 0.5
+    correction = np.linalg.norm(new_uv - chained_uv[finite], axis=1)
     good = measured & (back_error <= config.backward_px) & (correction <= config.max_correction_px)
     bad = measured & ~good
     idx = np.flatnonzero(finite)

@@ -122,30 +122,6 @@ def test_the_backward_check_can_be_left_for_the_keyframe():
     assert failed[4] and failed.sum() == 1  # ... and the keyframe's own check catches it
 
 
-def test_tracks_that_forward_lk_left_in_place_skip_the_backward_check(monkeypatch):
-    """The occluded track moves ~7 px under forward LK, so it is still checked and caught; the others, whose
-    chained position was already right, move less than the skip threshold and are not sent back at all."""
-    import dy3dgs.tracking.track_refinement as refinement
-
-    ref, cur, uv_ref, chained = _occluded_pair()
-    checked = []
-    original = refinement._backward_error
-
-    def spy(reference_gray, current_gray, p0, p1, scale, config):
-        checked.append(len(p0))
-        return original(reference_gray, current_gray, p0, p1, scale, config)
-
-    monkeypatch.setattr(refinement, "_backward_error", spy)
-    config = TrackRefinementConfig(max_correction_px=10.0, backward_skip_below_px=0.5)
-    _, slipped = refine_from_reference(ref, cur, uv_ref, chained, 1.0, config)
-    assert slipped[4] and slipped.sum() == 1
-    assert checked == [1]  # only the occluded track went through the backward LK
-    checked.clear()
-    _, slipped_all = refine_from_reference(ref, cur, uv_ref, chained, 1.0,
-                                           TrackRefinementConfig(max_correction_px=10.0))
-    assert checked == [len(uv_ref)] and np.array_equal(slipped_all, slipped)
-
-
 def test_an_exposure_step_since_the_keyframe_is_undone_before_lk():
     """Auto exposure brightened the current frame by 15 % since the keyframe. LK assumes constant brightness and
     reads the gain as motion along the edges; the refinement first scales the frame back to the keyframe's
