@@ -115,16 +115,19 @@ def raster_note() -> str:
                      f"{isa['speedup_avx2_over_baseline']:.2f}x, max image difference "
                      f"{isa['max_abs_image_difference']:.1e} (alternating processes, load "
                      f"{isa['load_average_1min']:.1f}).")
-    rows = load("rasterizer_rows.json")
-    if rows:
+    for name, what in (("rasterizer_rows.json", "whole-row blending in the forward pass"),
+                       ("rasterizer_blocks.json", "8-lane blocks over each Gaussian's reach in a tile row, forward "
+                                                  "and backward")):
+        rows = load(name)
+        if not rows:
+            continue
         old, new = rows["compared"]
-        lines.append(f"- Rasterizer, whole-row blending in the forward pass (`rasterizer_rows.json`, "
-                     f"`{rows['command']}`): forward {rows['forward_ms_median'][old]:.0f} -> "
-                     f"{rows['forward_ms_median'][new]:.0f} ms ({rows['speedup_forward']:.2f}x), forward + backward "
-                     f"{rows['ms_per_step_median'][old]:.0f} -> {rows['ms_per_step_median'][new]:.0f} ms "
-                     f"({rows['speedup_fwd_bwd']:.2f}x) on 320x240, 20k Gaussians, 2 cameras; max image difference "
-                     f"{rows['max_abs_image_difference']:.1e} (alternating processes, load "
-                     f"{rows['load_average_1min']:.1f}).")
+        lines.append(f"- Rasterizer, {what} (`{name}`, `{rows['command']}`): forward "
+                     f"{rows['forward_ms_median'][old]:.0f} -> {rows['forward_ms_median'][new]:.0f} ms "
+                     f"({rows['speedup_forward']:.2f}x), forward + backward {rows['ms_per_step_median'][old]:.0f} -> "
+                     f"{rows['ms_per_step_median'][new]:.0f} ms ({rows['speedup_fwd_bwd']:.2f}x) on 320x240, 20k "
+                     f"Gaussians, 2 cameras; max image difference {rows['max_abs_image_difference']:.1e} "
+                     f"(alternating processes, load {rows['load_average_1min']:.1f}).")
     default, low = load("bench_mapping.json"), load("bench_mapping_low.json")
     if default and low and default.get("preset") == "default":
         lines.append(f"- Mapping per keyframe, sync, mapper alone (`bench_mapping*.json`, `python -m pytest -q "

@@ -7,8 +7,10 @@
 //
 // Work is split by tile (one OpenMP task each, dynamically scheduled because list lengths vary a lot). Inside a
 // tile the loop runs Gaussian by Gaussian over only the rows of its alpha >= alpha_min ellipse (see Footprint);
-// in a full-width tile each such row is blended whole, 16 lanes with selects instead of branches, so the compiler
-// vectorises it (blend_row with a fixed width); in a narrower edge tile only the chord of the ellipse in each row is visited.
+// in a full-width tile each such row is blended in fixed blocks of 8 lanes (one AVX2 vector) with selects instead
+// of branches, so the compiler vectorises it (blend_row / unblend_row with a fixed width): the whole 16-pixel row,
+// or the one block the ellipse's bounding box (forward) or the row's chord (backward) reaches; in a narrower edge
+// tile only the chord of the ellipse in each row is visited.
 // Pixels outside the ellipse would be rejected by the alpha test anyway, so the result is that of gsplat's
 // per-pixel loop, but a small Gaussian costs a few rows instead of the whole tile.
 //
@@ -71,6 +73,7 @@ inline int64_t ceil_to_int(double v) {
 
 struct Footprint {
   int64_t y_lo, y_hi;
+  int64_t x_lo, x_hi;  // columns of the ellipse's bounding box within the tile (the whole tile width if no ellipse)
   double mx, my, b_over_a, inv_a, neg_det, two_a_sigma;
   bool ellipse;
   int64_t x0, x1;
@@ -107,6 +110,7 @@ bool footprint(const scalar_t* mean, const scalar_t* conic, scalar_t opacity, co
   fp->mx = mean[0], fp->my = mean[1];
   fp->x0 = x0, fp->x1 = x1, fp->y_lo = y0, fp->y_hi = y1;
   fp->ellipse = det > 0.0 && a > 0.0 && c > 0.0;
+  fp->x_lo = x0, fp->x_hi = x1;
   if (!fp->ellipse) {  // not an ellipse: every pixel of the tile is tested in full
     *sigma_cut = std::numeric_limits<scalar_t>::infinity();
     return true;
@@ -122,7 +126,13 @@ bool footprint(const scalar_t* mean, const scalar_t* conic, scalar_t opacity, co
   const double bottom = std::max<double>(y0 - 1, std::min<double>(y1 + 1, fp->my + ey - 0.5));
   fp->y_lo = std::max<int64_t>(y0, ceil_to_int(top));
   fp->y_hi = std::min<int64_t>(y1, floor_to_int(bottom) + 1);
-  return fp->y_lo < fp->y_hi;
+  // ... and +-sqrt(2 sigma_chord cov_xx) in x around mx (cov_xx = c / det): the columns any row's chord can reach
+  const double ex = std::sqrt(2.0 * sigma_chord * c / det);
+  const double left = std::max<double>(x0 - 1, std::min<double>(x1 + 1, fp->mx - ex - 0.5));
+  const double right = std::max<double>(x0 - 1, std::min<double>(x1 + 1, fp->mx + ex - 0.5));
+  fp->x_lo = std::max<int64_t>(x0, ceil_to_int(left));
+  fp->x_hi = std::min<int64_t>(x1, floor_to_int(right) + 1);
+  return fp->y_lo < fp->y_hi && fp->x_lo < fp->x_hi;
 }
 
 // exp(x) in plain arithmetic, so that a loop of them vectorises (glibc's expf only does under -ffast-math).
@@ -152,6 +162,14 @@ inline double exp_nonpositive(double x) { return std::exp(x); }
 
 constexpr int kPlanes = 4;  // per-pixel feature planes in the row loops (features padded with zeros to 4)
 constexpr int kRowWidth = 16;  // the tile width the fixed-width row loop is compiled for (base.TILE_SIZE)
+constexpr int kBlock = 8;      // a full tile row is visited in blocks of this many lanes (one AVX2 vector)
+
+// The blocks [*first, *last] of kBlock lanes that cover columns [lo, hi) of a full-width tile starting at x0:
+// a Gaussian a few pixels wide then costs one vector iteration per row instead of a whole tile row.
+inline void covering_blocks(int64_t lo, int64_t hi, int64_t x0, int* first, int* last) {
+  *first = static_cast<int>((lo - x0) / kBlock);
+  *last = static_cast<int>((hi - 1 - x0) / kBlock);
+}
 
 // The blending rules for one row segment of one Gaussian: pixels j = 0..n-1 at x = x_lo + j, whose state arrays
 // (T, acc planes, stop, done) start at the segment's first pixel. Written as selects, not branches, so that the
@@ -232,12 +250,22 @@ void forward_kernel(const scalar_t* means2d, const scalar_t* conics, const scala
       if (!footprint(mean, conic, opacity, p, x0, y0, x1, y1, &fp, &sigma_cut)) continue;
       scalar_t feature4[kPlanes] = {0, 0, 0, 0};
       for (int f = 0; f < F; ++f) feature4[f] = features[F * g + f];
+      int first = 0, last = 0;
+      if (tw == kRowWidth) covering_blocks(fp.x_lo, fp.x_hi, x0, &first, &last);
       for (int64_t y = fp.y_lo; y < fp.y_hi; ++y) {
         const scalar_t dy = mean[1] - (scalar_t(y) + scalar_t(0.5));
-        if (tw == kRowWidth) {  // the common case: a full tile row, no chord needed (see blend_row's W)
+        if (tw == kRowWidth) {  // the common case: a full tile row, no chord needed (see blend_row's W) ...
+          const int32_t position = static_cast<int32_t>(k - begin);
           const int64_t r = (y - y0) * tw;
-          remaining -= blend_row<kRowWidth>(mean, conic, opacity, feature4, dy, x0, kRowWidth, sigma_cut, p,
-                                            static_cast<int32_t>(k - begin), T + r, acc + r, stop + r, done + r);
+          if (first == 0 && last == 1) {
+            remaining -= blend_row<kRowWidth>(mean, conic, opacity, feature4, dy, x0, kRowWidth, sigma_cut, p,
+                                              position, T + r, acc + r, stop + r, done + r);
+            continue;
+          }
+          // ... or the one block of it that the ellipse's bounding box reaches
+          const int64_t i = r + first * kBlock;
+          remaining -= blend_row<kBlock>(mean, conic, opacity, feature4, dy, x0 + first * kBlock, kBlock,
+                                         sigma_cut, p, position, T + i, acc + i, stop + i, done + i);
           continue;
         }
         int64_t x_lo, x_hi;
@@ -274,17 +302,21 @@ constexpr int kTerms = 6 + kPlanes;  // per-pixel gradient terms: mean x, y; con
 // in (list position < stop) and updates the pixels' T and "behind" terms. Each pixel's gradient terms for the
 // Gaussian go to terms[t * kMaxPixels + j] (t < kTerms); they are summed once per Gaussian, after all its rows,
 // which keeps horizontal sums out of the (short) row loops.
-template <typename scalar_t>
+//
+// W > 0 fixes the segment at W pixels at compile time, as in blend_row: a lane outside the chord fails its own
+// sigma test, undoes nothing and writes zero terms.
+template <int W = 0, typename scalar_t>
 inline void unblend_row(const scalar_t* mean, const scalar_t* conic, scalar_t opacity, const scalar_t* feature4,
                         scalar_t dy, int64_t x_lo, int n, scalar_t sigma_cut, const Params& p, int32_t position,
                         scalar_t* __restrict T, scalar_t* __restrict behind, const scalar_t* __restrict g_out,
                         const int32_t* __restrict stop, scalar_t* __restrict terms) {
+  const int count = W > 0 ? W : n;
   const scalar_t a = conic[0], b = conic[1], c = conic[2], mx = mean[0];
   const scalar_t alpha_max = p.alpha_max, alpha_min = p.alpha_min;
   const scalar_t f0 = feature4[0], f1 = feature4[1], f2 = feature4[2], f3 = feature4[3];
   const scalar_t x_first = static_cast<scalar_t>(x_lo);
 #pragma omp simd
-  for (int j = 0; j < n; ++j) {
+  for (int j = 0; j < count; ++j) {
     const scalar_t dx = mx - ((x_first + scalar_t(j)) + scalar_t(0.5));
     const scalar_t sigma = scalar_t(0.5) * (a * dx * dx + c * dy * dy) + b * dx * dy;
     const scalar_t gauss = exp_nonpositive(-sigma);
@@ -370,6 +402,20 @@ void backward_kernel(const scalar_t* means2d, const scalar_t* conics, const scal
         fp.row(y, &x_lo, &x_hi);
         if (x_lo >= x_hi) continue;
         const scalar_t dy = mean[1] - (scalar_t(y) + scalar_t(0.5));
+        if (tw == kRowWidth) {
+          // the blocks of kBlock lanes that cover the row's chord, each one vector iteration; the chord itself
+          // (a few pixels) would run in the vector loop's scalar remainder
+          int first, last;
+          covering_blocks(x_lo, x_hi, x0, &first, &last);
+          for (int block = first; block <= last; ++block) {
+            const int64_t i = (y - y0) * tw + block * kBlock;
+            unblend_row<kBlock>(mean, conic, opacity, feature4, dy, x0 + block * kBlock, kBlock, sigma_cut, p,
+                                static_cast<int32_t>(k - begin), T + i, behind + i, g_out + i, stop + i,
+                                terms + count);
+            count += kBlock;
+          }
+          continue;
+        }
         const int64_t i = (y - y0) * tw + (x_lo - x0);
         const int n = static_cast<int>(x_hi - x_lo);
         unblend_row(mean, conic, opacity, feature4, dy, x_lo, n, sigma_cut, p, static_cast<int32_t>(k - begin),
