@@ -221,3 +221,20 @@ def test_every_render_mode_and_per_camera_colours_match_torch(compiled, mode):
             assert ours[2][name] is None and oracle[2][name] is None
             continue
         assert_relative(ours[2][name], oracle[2][name], 1e-4, name)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_tile_lists_equal_the_torch_binning_with_depth_ties(compiled, dtype):
+    """The compiled binning (a radix sort on float32 depths, a comparison sort otherwise) gives bin_gaussians' lists
+    exactly, ties in depth kept in index order: here half the Gaussians share a handful of depths."""
+    scene = random_scene(3000, 160, 120, cameras=2, pixel_size=(0.5, 4.0), seed=3).to(dtype)
+    proj = project_gaussians(scene.means, scene.quats, scene.scales, scene.viewmats, scene.Ks, 160, 120, 0.01, 1e10,
+                             0.3)
+    depths = proj.depths.detach().clone()
+    depths[:, ::2] = depths[:, ::2].round(decimals=0)  # metres: a few shared values
+    proj.depths = depths
+    ours = compiled.bin(proj, 160, 120)
+    oracle = bin_gaussians(proj, 160, 120)
+    assert ours.intersections > 1000
+    assert torch.equal(ours.tile_offsets, oracle.tile_offsets)
+    assert torch.equal(ours.gaussian_ids, oracle.gaussian_ids)

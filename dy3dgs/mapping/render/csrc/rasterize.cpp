@@ -586,6 +586,49 @@ std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> rasterize_backward(
 
 // Tile lists: Gaussians in (stable) depth order, distributed by counting sort over the tiles their 3-sigma square
 // touches; the same lists, in the same order, as base.bin_gaussians.
+// `order` (Gaussian indices) sorted by depth, ties in index order (the order std::stable_sort gives).
+template <typename scalar_t>
+void sort_by_depth(const scalar_t* depth, std::vector<int64_t>* order) {
+  std::stable_sort(order->begin(), order->end(), [depth](int64_t l, int64_t r) { return depth[l] < depth[r]; });
+}
+
+// float depths: a stable least-significant-digit radix sort on the bit patterns, 3 passes of 11 bits, several times
+// faster than the comparison sort on a mapping step's ~100k Gaussians. Binned Gaussians lie in front of the near
+// plane, so their depths are positive and their IEEE bit patterns order like the values; the comparison sort stays
+// for anything else (NaN cannot reach here: its radius is 0).
+template <>
+void sort_by_depth<float>(const float* depth, std::vector<int64_t>* order) {
+  const size_t n = order->size();
+  for (const int64_t g : *order) {
+    if (!(depth[g] > 0.0f)) {
+      std::stable_sort(order->begin(), order->end(), [depth](int64_t l, int64_t r) { return depth[l] < depth[r]; });
+      return;
+    }
+  }
+  constexpr int kBits = 11, kBuckets = 1 << kBits;
+  std::vector<uint32_t> keys(n), keys_next(n);
+  std::vector<int64_t> next(n);
+  for (size_t i = 0; i < n; ++i) std::memcpy(&keys[i], &depth[(*order)[i]], sizeof(uint32_t));
+  std::vector<size_t> count(kBuckets);
+  for (int shift = 0; shift < 32; shift += kBits) {
+    std::fill(count.begin(), count.end(), 0);
+    for (size_t i = 0; i < n; ++i) ++count[(keys[i] >> shift) & (kBuckets - 1)];
+    size_t sum = 0;
+    for (auto& c : count) {
+      const size_t here = c;
+      c = sum;
+      sum += here;
+    }
+    for (size_t i = 0; i < n; ++i) {
+      const size_t slot = count[(keys[i] >> shift) & (kBuckets - 1)]++;
+      next[slot] = (*order)[i];
+      keys_next[slot] = keys[i];
+    }
+    order->swap(next);
+    keys.swap(keys_next);
+  }
+}
+
 template <typename scalar_t>
 void bin_typed(const at::Tensor& means2d, const at::Tensor& radii, const at::Tensor& depths, int64_t n_per_camera,
                const Params& p, at::Tensor* ids_out, at::Tensor* offsets_out) {
@@ -609,7 +652,7 @@ void bin_typed(const at::Tensor& means2d, const at::Tensor& radii, const at::Ten
     rect[4 * g + 3] = clamp_tile(std::ceil((mean[2 * g + 1] + r) / ts), p.tiles_y);
     if (rect[4 * g] < rect[4 * g + 2] && rect[4 * g + 1] < rect[4 * g + 3]) order.push_back(g);
   }
-  std::stable_sort(order.begin(), order.end(), [depth](int64_t l, int64_t r) { return depth[l] < depth[r]; });
+  sort_by_depth(depth, &order);
   const int64_t n_tiles = p.cameras * tiles_per_camera;
   *offsets_out = at::zeros({n_tiles + 1}, radii.options().dtype(at::kLong));
   int64_t* offsets = offsets_out->data_ptr<int64_t>();
