@@ -518,11 +518,10 @@ class Mapper:
         for step in range(iterations):
             recent, past = self._pick_views(window, step)
             g = self.gaussians.activated()
-            losses = self._window_view_losses(g, recent)
             if past and self.cfg.past_view_scale < 1.0:
-                # past views only keep the map from forgetting: at half the resolution a quarter of the cost
-                losses += self._coarse_view_losses(g, past)
-            elif past:
+                # past views only keep the map from forgetting: at scale s they cost about s^2 of a full view
+                losses = self._window_view_losses(g, recent) + self._coarse_view_losses(g, past)
+            else:
                 losses = self._window_view_losses(g, recent + past)
             total = sum(losses) / len(losses)
             if not bool(torch.isfinite(total)):
@@ -558,35 +557,35 @@ class Mapper:
             K[0, 2] -= x0
             K[1, 2] -= y0
             Ks.append(K)
-        colors, alphas, _ = self.renderer.rasterize(
-            g["means"], g["quats"], g["scales"], g["opacities"], g["colors"],
-            torch.stack([v.viewmat for v in views]), torch.stack(Ks), width, height, render_mode="RGB+D")
-        losses = []
-        for c, (number, view, (x0, y0, _, _)) in enumerate(zip(picks, views, crops)):
+        targets = []
+        for view, (x0, y0, _, _) in zip(views, crops):
             rows, cols = slice(y0, y0 + height), slice(x0, x0 + width)
-            losses.append(self._view_loss_of(number, colors[c], alphas[c], view.rgb[rows, cols],
-                                             view.depth[rows, cols], view.dynamic[rows, cols]))
-        return losses
+            targets.append((view.rgb[rows, cols], view.depth[rows, cols], view.dynamic[rows, cols]))
+        return self._render_losses(g, picks, torch.stack([v.viewmat for v in views]), torch.stack(Ks), width, height,
+                                   targets)
 
     def _coarse_view_losses(self, g: dict[str, torch.Tensor], picks: list[int]) -> list[torch.Tensor]:
         """Like `_window_view_losses`, the whole views at `past_view_scale` of the mapping resolution."""
         coarse = [self._views[i].coarse for i in picks]
         height, width = coarse[0].dynamic.shape
-        colors, alphas, _ = self.renderer.rasterize(
-            g["means"], g["quats"], g["scales"], g["opacities"], g["colors"],
-            torch.stack([self._views[i].viewmat for i in picks]), torch.stack([c.K for c in coarse]), width, height,
-            render_mode="RGB+D")
-        return [self._view_loss_of(number, colors[c], alphas[c], view.rgb, view.depth, view.dynamic)
-                for c, (number, view) in enumerate(zip(picks, coarse))]
+        return self._render_losses(g, picks, torch.stack([self._views[i].viewmat for i in picks]),
+                                   torch.stack([c.K for c in coarse]), width, height,
+                                   [(c.rgb, c.depth, c.dynamic) for c in coarse])
 
-    def _view_loss_of(self, number: int, colors: torch.Tensor, alphas: torch.Tensor, rgb: torch.Tensor,
-                      depth: torch.Tensor, dynamic: torch.Tensor) -> torch.Tensor:
-        """The loss of view `number`'s render (colors (h,w,4) RGB + accumulated depth, alphas (h,w,1)) against
-        its targets; booked as the view's last loss (error_weighted_views)."""
-        loss, _ = self.loss(self._exposed(colors[..., :3], number), colors[..., 3], alphas[..., 0], rgb, depth,
-                            dynamic)
-        self._view_loss[number] = float(loss.detach())
-        return loss
+    def _render_losses(self, g: dict[str, torch.Tensor], picks: list[int], viewmats: torch.Tensor, Ks: torch.Tensor,
+                       width: int, height: int, targets: list[tuple]) -> list[torch.Tensor]:
+        """One rasterize call of the views `picks` (viewmats (C,4,4), Ks (C,3,3), width x height) -> each view's
+        loss against its (rgb (h,w,3), depth (h,w), dynamic (h,w)) targets, booked as its last loss
+        (error_weighted_views)."""
+        colors, alphas, _ = self.renderer.rasterize(g["means"], g["quats"], g["scales"], g["opacities"], g["colors"],
+                                                    viewmats, Ks, width, height, render_mode="RGB+D")
+        losses = []
+        for c, (number, (rgb, depth, dynamic)) in enumerate(zip(picks, targets)):
+            loss, _ = self.loss(self._exposed(colors[c, ..., :3], number), colors[c, ..., 3], alphas[c, ..., 0], rgb,
+                                depth, dynamic)
+            self._view_loss[number] = float(loss.detach())
+            losses.append(loss)
+        return losses
 
     def _should_yield(self, steps_done: int, after_tracking: bool) -> bool:
         """keep_up: whether a keyframe's optimisation should end after `steps_done` steps. Tracking does not wait

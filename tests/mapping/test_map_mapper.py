@@ -415,10 +415,11 @@ class _SizeSpy:
     """A renderer that records the (cameras, width, height) of each rasterize call and passes it on."""
 
     def __init__(self, inner):
-        self.inner, self.calls = inner, []
+        self.inner, self.calls, self.optimising = inner, [], []
 
     def rasterize(self, means, quats, scales, opacities, colors, viewmats, Ks, width, height, **kw):
         self.calls.append((len(viewmats), width, height))
+        self.optimising.append(bool(torch.is_grad_enabled() and means.requires_grad))
         return self.inner.rasterize(means, quats, scales, opacities, colors, viewmats, Ks, width, height, **kw)
 
 
@@ -430,6 +431,8 @@ def test_past_views_at_half_scale_are_rendered_at_half_the_resolution_and_still_
     # from the third keyframe on a step has a past view: one window-view call at 32x24, one past-view call at 16x12
     assert (1, 16, 12) in spy.calls and (1, 32, 24) in spy.calls
     assert not any(width not in (16, 32) for _, width, _ in spy.calls)
+    past_steps = sum(1 for (_, width, _), grad in zip(spy.calls, spy.optimising) if grad and width == 16)
+    assert sum(spy.optimising) == len(mapper.loss_history) + past_steps  # a second render only for the past view
     coarse = mapper._views[0].coarse
     assert coarse.rgb.shape == (12, 16, 3) and coarse.dynamic.shape == (12, 16)
     assert coarse.K[0, 0] == pytest.approx(mapper._views[0].K[0, 0] / 2)
@@ -445,6 +448,8 @@ def test_past_views_at_full_scale_share_one_call_with_the_window_views(renderer)
                     **{**SMALL, "concurrent": False, "window": 2, "views_per_iteration": 1})
     _run(mapper, count=4)
     assert (2, 32, 24) in spy.calls and mapper._views[0].coarse is None
+    # one render per optimisation step: the window and past views of a step share it, none is rendered twice
+    assert sum(spy.optimising) == len(mapper.loss_history)
 
 
 def test_past_view_scale_must_be_a_fraction():
