@@ -584,12 +584,15 @@ std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> rasterize_backward(
   return {g_means, g_conics, g_opacities, g_features};
 }
 
-// Tile lists: Gaussians in (stable) depth order, distributed by counting sort over the tiles their 3-sigma square
-// touches; the same lists, in the same order, as base.bin_gaussians.
 // `order` (Gaussian indices) sorted by depth, ties in index order (the order std::stable_sort gives).
 template <typename scalar_t>
-void sort_by_depth(const scalar_t* depth, std::vector<int64_t>* order) {
+void stable_sort_by_depth(const scalar_t* depth, std::vector<int64_t>* order) {
   std::stable_sort(order->begin(), order->end(), [depth](int64_t l, int64_t r) { return depth[l] < depth[r]; });
+}
+
+template <typename scalar_t>
+void sort_by_depth(const scalar_t* depth, std::vector<int64_t>* order) {
+  stable_sort_by_depth(depth, order);
 }
 
 // float depths: a stable least-significant-digit radix sort on the bit patterns, 3 passes of 11 bits, several times
@@ -601,7 +604,7 @@ void sort_by_depth<float>(const float* depth, std::vector<int64_t>* order) {
   const size_t n = order->size();
   for (const int64_t g : *order) {
     if (!(depth[g] > 0.0f)) {
-      std::stable_sort(order->begin(), order->end(), [depth](int64_t l, int64_t r) { return depth[l] < depth[r]; });
+      stable_sort_by_depth(depth, order);
       return;
     }
   }
@@ -629,6 +632,8 @@ void sort_by_depth<float>(const float* depth, std::vector<int64_t>* order) {
   }
 }
 
+// Tile lists: Gaussians in (stable) depth order, distributed by counting sort over the tiles their 3-sigma square
+// touches; the same lists, in the same order, as base.bin_gaussians.
 template <typename scalar_t>
 void bin_typed(const at::Tensor& means2d, const at::Tensor& radii, const at::Tensor& depths, int64_t n_per_camera,
                const Params& p, at::Tensor* ids_out, at::Tensor* offsets_out) {
