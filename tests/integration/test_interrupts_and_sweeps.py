@@ -43,6 +43,8 @@ def test_ctrl_c_saves_partial_trajectory_and_marks_it(tmp_path):
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode != 0
     assert "partial" in stderr
+    # the run's own account when it did not save (a first CI run once failed here without showing why)
+    assert (out / "metrics.json").exists(), f"no metrics.json; the run's stderr ends:\n{stderr[-3000:]}"
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["status"] == "partial"
     assert 0 < metrics["frames"] < metrics["frames_in_sequence"]
