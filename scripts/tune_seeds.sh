@@ -8,7 +8,8 @@
 # Runs already summarised are skipped, so an interrupted set resumes. Monocular, mapping off, 300 frames: what
 # the peer table runs. TUNE_DIR overrides the output folder, PYTHON the interpreter, TUNE_FRAMES the frame count (150
 # renders the same camera path at twice the speed per frame: a faster camera), TUNE_SCENES and TUNE_HANDHELD the scenes
-# (default: all five, and the walking, balloon and box replays; TUNE_HANDHELD= for none).
+# (default: all five, and the walking, balloon and box replays; TUNE_HANDHELD= for none), TUNE_HANDHELD_SEEDS the
+# replays' seeds (default 10 11).
 set -euo pipefail
 [ $# -ge 1 ] || { echo "usage: $0 NAME [key=value ...]" >&2; exit 2; }
 name=$1; shift
@@ -21,7 +22,7 @@ handheld=../shared/data/real/handheld_trajectory/groundtruth.txt
 {
   for scene in ${TUNE_SCENES-walking balloon box static_camera_person static}; do for seed in 10 11 12 13; do
     echo "$scene $seed plain"; done; done
-  for scene in ${TUNE_HANDHELD-walking balloon box}; do for seed in 10 11; do echo "$scene $seed handheld"; done; done
+  for scene in ${TUNE_HANDHELD-walking balloon box}; do for seed in ${TUNE_HANDHELD_SEEDS:-10 11}; do echo "$scene $seed handheld"; done; done
 } | while read -r scene seed kind; do
   tag=$scene; extra=()
   if [ "$kind" = handheld ]; then tag=hh_$scene; extra=("+seq.knobs.trajectory=$handheld"); fi
