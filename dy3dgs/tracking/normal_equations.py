@@ -2,6 +2,8 @@
 
 - `pose_huber_system`: the Huber-weighted Gauss-Newton system of one pose on reprojection errors
   (`pose_base.refine_pose_huber`), summed point by point instead of built from (n, 6) Jacobian arrays;
+- `bending_huber_system` and `bending_huber_cost`: the same for a pose with its rolling-shutter bending (nine
+  unknowns, `rolling_shutter.refine_pose_bending`), and that model's Huber cost;
 - `bundle_residuals` and `bundle_damped_step`: the local bundle adjustment's reprojection residuals and one
   Levenberg-Marquardt step with the points eliminated by the Schur complement (`bundle_adjustment`), summed
   observation by observation and point by point instead of through dense (pose, 6, point, 3) coupling arrays.
@@ -59,6 +61,78 @@ def pose_huber_system(R: np.ndarray, t: np.ndarray, points: np.ndarray, pixels: 
         for b in range(a):
             H[a, b] = H[b, a]
     return H, g, n_front
+
+
+@njit(**_JIT)
+def _bent_point(R: np.ndarray, t: np.ndarray, b: np.ndarray, p: np.ndarray, s: float) -> tuple[float, float, float]:
+    """Y = R p + t turned by its row's share s of the bending b (first order: Y + s b x Y)."""
+    X = R[0, 0] * p[0] + R[0, 1] * p[1] + R[0, 2] * p[2] + t[0]
+    Y = R[1, 0] * p[0] + R[1, 1] * p[1] + R[1, 2] * p[2] + t[1]
+    Z = R[2, 0] * p[0] + R[2, 1] * p[1] + R[2, 2] * p[2] + t[2]
+    return (X + s * (b[1] * Z - b[2] * Y), Y + s * (b[2] * X - b[0] * Z), Z + s * (b[0] * Y - b[1] * X))
+
+
+@njit(**_JIT)
+def bending_huber_system(R: np.ndarray, t: np.ndarray, b: np.ndarray, points: np.ndarray, pixels: np.ndarray,
+                         fraction: np.ndarray, fx: float, fy: float, cx: float,
+                         cy: float, huber_px: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """Normal equations of a pose and its rolling-shutter bending, delta = (rho, omega, d b), on reprojection
+    errors of the bent model (`rolling_shutter.refine_pose_bending`).
+
+    3x3 R, (3,) t of T, (3,) bending b (rad), (n, 3) float64 points, (n, 2) float64 pixels, (n,) row shares
+    `fraction` -> (9x9 H = sum w J^T J + 1e-6 I, (9,) g = sum w J^T r, number of points in front). The pose block
+    is the left-perturbation Jacobian at the bent point Z (its factor I + s [b]x is left out: b is a thousandth of
+    a radian); the bending's three columns are s times the rotation's. Huber weights as `pose_huber_system`."""
+    H = np.zeros((9, 9))
+    g = np.zeros(9)
+    ju = np.zeros(9)
+    jv = np.zeros(9)
+    n_front = 0
+    for k in range(points.shape[0]):
+        s = fraction[k]
+        X, Y, Z = _bent_point(R, t, b, points[k], s)
+        if not Z > 1e-6:
+            continue
+        n_front += 1
+        inv_z = 1.0 / Z
+        xz, yz = X * inv_z, Y * inv_z
+        ru = fx * xz + cx - pixels[k, 0]
+        rv = fy * yz + cy - pixels[k, 1]
+        ju[0], ju[1], ju[2] = fx * inv_z, 0.0, -fx * xz * inv_z
+        ju[3], ju[4], ju[5] = -fx * xz * yz, fx * (1 + xz * xz), -fx * yz
+        jv[0], jv[1], jv[2] = 0.0, fy * inv_z, -fy * yz * inv_z
+        jv[3], jv[4], jv[5] = -fy * (1 + yz * yz), fy * xz * yz, fy * xz
+        for a in range(3):
+            ju[6 + a] = s * ju[3 + a]
+            jv[6 + a] = s * jv[3 + a]
+        norm = np.sqrt(ru * ru + rv * rv)
+        w = 1.0 if norm <= huber_px else huber_px / max(norm, 1e-12)
+        for a in range(9):
+            g[a] += w * (ju[a] * ru + jv[a] * rv)
+            for c in range(a, 9):
+                H[a, c] += w * (ju[a] * ju[c] + jv[a] * jv[c])
+    for a in range(9):
+        H[a, a] += 1e-6
+        for c in range(a):
+            H[a, c] = H[c, a]
+    return H, g, n_front
+
+
+@njit(**_JIT)
+def bending_huber_cost(R: np.ndarray, t: np.ndarray, b: np.ndarray, points: np.ndarray, pixels: np.ndarray,
+                       fraction: np.ndarray, fx: float, fy: float, cx: float, cy: float, huber_px: float) -> float:
+    """Sum of Huber costs (px^2: e^2 within `huber_px`, 2 huber e - huber^2 beyond) of the bent model's
+    reprojection errors, every point (a depth at or behind 1e-6 m is clamped there), arguments as
+    `bending_huber_system`."""
+    total = 0.0
+    for k in range(points.shape[0]):
+        X, Y, Z = _bent_point(R, t, b, points[k], fraction[k])
+        z = Z if Z > 1e-6 else 1e-6
+        du = fx * X / z + cx - pixels[k, 0]
+        dv = fy * Y / z + cy - pixels[k, 1]
+        e = np.sqrt(du * du + dv * dv)
+        total += e * e if e <= huber_px else 2 * huber_px * e - huber_px * huber_px
+    return total
 
 
 @njit(**_JIT)
@@ -232,6 +306,9 @@ def warm_up() -> None:
     points = np.array([[0.0, 0.0, 1.0]] * 6)
     pixels = np.zeros((6, 2))
     pose_huber_system(R, t, points, pixels, 1.0, 1.0, 0.0, 0.0, 1.0)
+    fraction = np.zeros(6)
+    bending_huber_system(R, t, t, points, pixels, fraction, 1.0, 1.0, 0.0, 0.0, 1.0)
+    bending_huber_cost(R, t, t, points, pixels, fraction, 1.0, 1.0, 0.0, 0.0, 1.0)
     R_frame, t_frame = np.stack([np.eye(3)] * 2), np.zeros((2, 3))
     frame_index = np.array([0, 1], dtype=np.int64)
     point_index = np.zeros(2, dtype=np.int64)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dy3dgs.geometry import se3_exp, so3_log
-from dy3dgs.tracking.pose_base import pose_jacobian_rows
+from dy3dgs.tracking.normal_equations import bending_huber_cost, bending_huber_system
 
 
 def correct_rolling_shutter(uv: np.ndarray, K: np.ndarray, height: int, R_c1_c0: np.ndarray, readout_s: float,
@@ -95,35 +95,27 @@ def refine_pose_bending(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K
     ~0.05 px on hundreds of tracks."""
     T = T.copy()
     b = np.zeros(3)
-    points = np.asarray(points, dtype=np.float64)
-    pixels = np.asarray(pixels, dtype=np.float64)
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    pixels = np.ascontiguousarray(pixels, dtype=np.float64)
     if len(points) < 12:
         return BendingSolve(T, b, 0.0)
-    fraction = row_fraction(pixels[:, 1], height)
-    fx, fy = K[0, 0], K[1, 1]
-    cost_start = _huber_cost(T, b, points, pixels, fraction, K, huber_px)
+    fraction = np.ascontiguousarray(row_fraction(pixels[:, 1], height), dtype=np.float64)
+    intrinsics = (float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]))
+
+    def cost(T, b):
+        return bending_huber_cost(T[:3, :3].copy(), T[:3, 3].copy(), b, points, pixels, fraction, *intrinsics,
+                                  huber_px)
+
+    cost_start = cost(T, b)
     dof = 2 * len(points) - 9
     # the prior in the units of the data term: the global-shutter fit's residual variance per coordinate
     prior = max(cost_start / dof, 1e-4) / prior_sigma_rad ** 2
     for _ in range(iterations):
-        Z = _bent_camera_points(T, b, points, fraction)
-        front = Z[:, 2] > 1e-6
-        if front.sum() < 12:
+        # compiled (normal_equations.py): the nine-unknown Huber system summed point by point
+        H, g, n_front = bending_huber_system(T[:3, :3].copy(), T[:3, 3].copy(), b, points, pixels, fraction,
+                                             *intrinsics, huber_px)
+        if n_front < 12:
             break
-        Zf, sf = Z[front], fraction[front]
-        inv_z = 1.0 / Zf[:, 2]
-        xz, yz = Zf[:, 0] * inv_z, Zf[:, 1] * inv_z
-        r = np.stack([fx * xz + K[0, 2], fy * yz + K[1, 2]], axis=1) - pixels[front]
-        # the pose's Jacobian at Z (the bending's own factor I + s[b]x is left out: b is a thousandth of a radian);
-        # dZ/db = -s [Y]x, s times the rotation's columns
-        Ju, Jv = pose_jacobian_rows(Zf, fx, fy)
-        Ju = np.concatenate([Ju, sf[:, None] * Ju[:, 3:6]], axis=1)
-        Jv = np.concatenate([Jv, sf[:, None] * Jv[:, 3:6]], axis=1)
-        norm = np.sqrt(r[:, 0] ** 2 + r[:, 1] ** 2)
-        weight = np.where(norm <= huber_px, 1.0, huber_px / np.maximum(norm, 1e-12))[:, None]
-        Juw, Jvw = Ju * weight, Jv * weight
-        H = Juw.T @ Ju + Jvw.T @ Jv + 1e-6 * np.eye(9)
-        g = Juw.T @ r[:, 0] + Jvw.T @ r[:, 1]
         H[6:, 6:] += prior * np.eye(3)
         g[6:] += prior * b
         delta = -np.linalg.solve(H, g)
@@ -131,23 +123,6 @@ def refine_pose_bending(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K
         b = b + delta[6:]
         if np.linalg.norm(delta) < 1e-8:
             break
-    cost_end = _huber_cost(T, b, points, pixels, fraction, K, huber_px)
+    cost_end = cost(T, b)
     significance = (cost_start - cost_end) / max(cost_end / dof, 1e-12)
     return BendingSolve(T, b, float(significance))
-
-
-def _bent_camera_points(T: np.ndarray, bending: np.ndarray, points: np.ndarray, fraction: np.ndarray) -> np.ndarray:
-    """(n, 3) camera-0 points -> (n, 3) where the camera reading each one's row sees it: Y = T X turned by its
-    row's share `fraction` of the (3,) bending (first order, Y + s b x Y)."""
-    Y = points @ T[:3, :3].T + T[:3, 3]
-    return Y + fraction[:, None] * np.cross(bending[None, :], Y)
-
-
-def _huber_cost(T: np.ndarray, bending: np.ndarray, points: np.ndarray, pixels: np.ndarray, fraction: np.ndarray,
-                K: np.ndarray, huber_px: float) -> float:
-    """Sum of Huber costs (px^2: e^2 inside `huber_px`, linear beyond) of the bent model's reprojection errors."""
-    Z = _bent_camera_points(T, bending, points, fraction)
-    z = np.where(Z[:, 2] > 1e-6, Z[:, 2], 1e-6)
-    uv = np.stack([K[0, 0] * Z[:, 0] / z + K[0, 2], K[1, 1] * Z[:, 1] / z + K[1, 2]], axis=1)
-    e = np.linalg.norm(uv - pixels, axis=1)
-    return float(np.where(e <= huber_px, e ** 2, 2 * huber_px * e - huber_px ** 2).sum())

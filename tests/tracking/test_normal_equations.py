@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from dy3dgs.geometry import se3_exp
-from dy3dgs.tracking.normal_equations import (bundle_damped_step, bundle_residuals, pose_huber_system,
-                                              warm_up)
+from dy3dgs.tracking.normal_equations import (bending_huber_cost, bending_huber_system, bundle_damped_step,
+                                              bundle_residuals, pose_huber_system, warm_up)
+from dy3dgs.tracking.pose_base import pose_jacobian_rows
 
 K = np.array([[260.0, 0.0, 160.3], [0.0, 255.0, 119.7], [0.0, 0.0, 1.0]])
 FX, FY, CX, CY = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
@@ -125,3 +126,42 @@ def test_bundle_step_equals_the_dense_damped_normal_equations(seed):
 
 def test_warm_up_runs():
     warm_up()
+
+
+def _bent(T, b, points, fraction):
+    Y = points @ T[:3, :3].T + T[:3, 3]
+    return Y + fraction[:, None] * np.cross(b[None, :], Y)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_bending_system_and_cost_are_the_numpy_formulation(seed):
+    """The nine-unknown rolling-shutter system (`rolling_shutter.refine_pose_bending`) against its numpy
+    formulation: (n, 6) Jacobian rows at the bent point, the bending's columns the rotation's times the row share."""
+    rng = np.random.default_rng(seed)
+    n, huber = 60, 1.5
+    points = np.c_[rng.uniform(-2, 2, n), rng.uniform(-1.5, 1.5, n), rng.uniform(2, 6, n)]
+    points[0, 2] = -3.0  # behind the camera: left out of the system, clamped in the cost
+    T = se3_exp(rng.normal(size=6) * 0.05)
+    b = rng.normal(size=3) * 1e-3
+    fraction = rng.uniform(-0.5, 0.5, n)
+    pixels = _project(T[:3, :3], T[:3, 3], points) + rng.normal(size=(n, 2)) * 2.0
+    H, g, n_front = bending_huber_system(T[:3, :3].copy(), T[:3, 3].copy(), b, points, pixels, fraction,
+                                         FX, FY, CX, CY, huber)
+    Z = _bent(T, b, points, fraction)
+    front = Z[:, 2] > 1e-6
+    assert n_front == front.sum() == n - 1
+    Zf, sf = Z[front], fraction[front]
+    r = np.stack([FX * Zf[:, 0] / Zf[:, 2] + CX, FY * Zf[:, 1] / Zf[:, 2] + CY], axis=1) - pixels[front]
+    Ju, Jv = pose_jacobian_rows(Zf, FX, FY)
+    Ju = np.concatenate([Ju, sf[:, None] * Ju[:, 3:6]], axis=1)
+    Jv = np.concatenate([Jv, sf[:, None] * Jv[:, 3:6]], axis=1)
+    norm = np.linalg.norm(r, axis=1)
+    w = np.where(norm <= huber, 1.0, huber / norm)[:, None]
+    np.testing.assert_allclose(H, (Ju * w).T @ Ju + (Jv * w).T @ Jv + 1e-6 * np.eye(9), rtol=1e-10, atol=1e-8)
+    np.testing.assert_allclose(g, (Ju * w).T @ r[:, 0] + (Jv * w).T @ r[:, 1], rtol=1e-10, atol=1e-8)
+    z = np.where(Z[:, 2] > 1e-6, Z[:, 2], 1e-6)
+    e = np.linalg.norm(np.stack([FX * Z[:, 0] / z + CX, FY * Z[:, 1] / z + CY], axis=1) - pixels, axis=1)
+    expected = np.where(e <= huber, e ** 2, 2 * huber * e - huber ** 2).sum()
+    cost = bending_huber_cost(T[:3, :3].copy(), T[:3, 3].copy(), b, points, pixels, fraction, FX, FY, CX, CY, huber)
+    assert cost == pytest.approx(expected, rel=1e-12)
+
