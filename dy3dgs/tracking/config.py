@@ -27,12 +27,15 @@ class FrontEndConfig:
     the map depth where the points cover less of the view than this, scaled to the points and only when it agrees
     with them (MAD of the log depth ratio); point_fill_levels: holes up to ~2**levels px from a map point are
     interpolated (0 = off); rolling_shutter_s: the camera's top-to-bottom readout time (s), 0 = global shutter
-    (`rolling_shutter.py`); rolling_shutter_estimate: 'sensor' | 'always' | 'never', instead solve each frame's
-    bending (the rotation over its readout) with its pose from the map tracks, and unbend keyframe observations in
-    bundle adjustment with it (`rolling_shutter.refine_pose_bending`; needs no readout time): 'sensor' with a depth
-    sensor's depth only, where it gains on nearly every scene; monocular, a bending the keyframes share can bend
-    the map instead, and with the depth network it loses on the smooth paths (results/rolling_shutter_notes.md);
-    a given `rolling_shutter_s` takes its place; rolling_shutter_prior_rad: the least width
+    (`rolling_shutter.py`); rolling_shutter_estimate: 'sensor' | 'always' | 'pose' | 'never', instead solve each
+    frame's bending (the rotation over its readout) with its pose from the map tracks, and unbend keyframe
+    observations in bundle adjustment with it (`rolling_shutter.refine_pose_bending`; needs no readout time):
+    'sensor' with a depth sensor's depth only, where it gains on nearly every scene; monocular, a bending the
+    keyframes share can bend the map instead, and with the depth network it loses on the smooth paths; 'pose'
+    solves every frame's bending for its own pose only and leaves bundle adjustment unbent; 'auto' is 'sensor'
+    with a depth sensor, 'pose' on the tracker's own map depth (monocular) and 'never' with a depth network
+    (results/rolling_shutter_notes.md); rolling_shutter_significance: the fit's gain, in residual variances, a
+    bending needs to be kept (null: 16 where keyframes hand it to bundle adjustment, 64 in 'pose'); a given `rolling_shutter_s` takes its place; rolling_shutter_prior_rad: the least width
     of that solve's zero-mean prior on the bending (rad; its width is the recent steps' median rotation);
     mask_colour_band_px, mask_colour_iterations: the dynamic mask carried into each frame has the pixels within
     this many processing px of its boundary re-labelled by the frame's colours, this many times
@@ -57,6 +60,7 @@ class FrontEndConfig:
     rolling_shutter_s: float = 0.0
     rolling_shutter_estimate: str = "sensor"
     rolling_shutter_prior_rad: float = 1e-4
+    rolling_shutter_significance: float | None = None
     mask_colour_band_px: int = 3
     mask_colour_iterations: int = 2
 
@@ -159,11 +163,16 @@ class TrackerConfig:
             raise ConfigError(f"tracking.ego_guess={fe.ego_guess!r} must be 'ransac' or 'constant_velocity'")
         if fe.ego_tight_refit not in ("rgbd", "always", "never"):
             raise ConfigError(f"tracking.ego_tight_refit={fe.ego_tight_refit!r} must be 'rgbd', 'always' or 'never'")
-        if fe.rolling_shutter_estimate not in ("sensor", "always", "never"):
-            raise ConfigError(f"tracking.rolling_shutter_estimate={fe.rolling_shutter_estimate!r} must be 'sensor' "
-                              f"(with a depth sensor's depth only), 'always' or 'never'")
-        if fe.rolling_shutter_estimate == "always" and fe.rolling_shutter_s > 0:
-            raise ConfigError(f"tracking.rolling_shutter_estimate=always solves the bending itself: leave "
-                              f"tracking.rolling_shutter_s={fe.rolling_shutter_s} at 0, or set the estimate to 'never'")
+        if fe.rolling_shutter_estimate not in ("auto", "sensor", "always", "pose", "never"):
+            raise ConfigError(f"tracking.rolling_shutter_estimate={fe.rolling_shutter_estimate!r} must be 'auto', "
+                              f"'sensor' (with a depth sensor's depth only), 'always', 'pose' (the frames' poses only) "
+                              f"or 'never'")
+        if fe.rolling_shutter_significance is not None and not fe.rolling_shutter_significance >= 0:
+            raise ConfigError(f"tracking.rolling_shutter_significance={fe.rolling_shutter_significance} must be >= 0 "
+                              f"(residual variances) or null")
+        if fe.rolling_shutter_estimate in ("always", "pose") and fe.rolling_shutter_s > 0:
+            raise ConfigError(f"tracking.rolling_shutter_estimate={fe.rolling_shutter_estimate} solves the bending "
+                              f"itself: leave tracking.rolling_shutter_s={fe.rolling_shutter_s} at 0, or set the "
+                              f"estimate to 'never'")
         if fe.rolling_shutter_prior_rad <= 0:
             raise ConfigError(f"tracking.rolling_shutter_prior_rad={fe.rolling_shutter_prior_rad} must be > 0 (rad)")

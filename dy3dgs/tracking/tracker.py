@@ -56,6 +56,10 @@ TIGHT_REFIT_POINTS = 300
 MIN_BENDING_POINTS = 60
 # a bending is kept where it lowers the fit's cost by this many residual variances (chi-square, 3 dof: 0.1 % tail)
 BENDING_SIGNIFICANCE = 16.0
+# ... and by this many in `pose` mode, monocular: there the solve also finds bendings in the residual structure of a
+# global-shutter frame, and they move its pose (tuning seeds: 16 lost 2-12 % with a global shutter, 64 is level there
+# and gains more with a rolling shutter; results/rolling_shutter_notes.md)
+POSE_BENDING_SIGNIFICANCE = 64.0
 # frames over which the bending every keyframe shares is measured (`Tracker._solve_bending`)
 BENDING_SHARED_FRAMES = 30
 
@@ -310,6 +314,8 @@ class Tracker:
         if self._estimates_bending:
             t0 = time.perf_counter()
             result, bending = self._solve_bending(result, map_points, map_pixels)
+            if self._bending_mode == "pose":
+                bending = None  # the frame's pose keeps the correction; keyframes enter BA as if unbent
             timings["pose"] += (time.perf_counter() - t0) * 1e3
         timings["network_update"] = (time.perf_counter() - t_rounds) * 1e3
         lost = not self._plausible(result)
@@ -409,12 +415,33 @@ class Tracker:
         return self._tight_refit(best, points, pixels, tight_px)
 
     @property
-    def _estimates_bending(self) -> bool:
-        """Whether this run solves each frame's rolling-shutter bending (`tracking.rolling_shutter_estimate`)."""
+    def _bending_mode(self) -> str:
+        """How this run uses each frame's rolling-shutter bending (`tracking.rolling_shutter_estimate` resolved for
+        its depth source): 'always' (the frame's pose and bundle adjustment), 'pose' (the frame's pose only) or
+        'never'."""
         mode = self.fe.rolling_shutter_estimate
         if self.fe.rolling_shutter_s > 0 or mode == "never":
-            return False
-        return mode == "always" or isinstance(self.depth, SensorDepth)
+            return "never"
+        sensor = isinstance(self.depth, SensorDepth)
+        if mode == "sensor":
+            return "always" if sensor else "never"
+        if mode == "auto":  # a sensor pins the map's shape; monocular, a bending the keyframes share can bend it
+            return "always" if sensor else "pose" if self._map_only else "never"
+        return mode
+
+    @property
+    def _estimates_bending(self) -> bool:
+        """Whether this run solves each frame's rolling-shutter bending."""
+        return self._bending_mode != "never"
+
+    @property
+    def _bending_significance(self) -> float:
+        """The fit's gain (residual variances) a bending needs to be kept (`tracking.rolling_shutter_significance`;
+        null: BENDING_SIGNIFICANCE where keyframes hand it to bundle adjustment, POSE_BENDING_SIGNIFICANCE where it
+        moves the frame's pose only)."""
+        if self.fe.rolling_shutter_significance is not None:
+            return float(self.fe.rolling_shutter_significance)
+        return POSE_BENDING_SIGNIFICANCE if self._bending_mode == "pose" else BENDING_SIGNIFICANCE
 
     def _solve_bending(self, result: PoseResult | None, map_points: np.ndarray | None,
                        map_pixels: np.ndarray | None) -> tuple[PoseResult | None, np.ndarray | None]:
@@ -440,7 +467,7 @@ class Tracker:
                                     self.proc.height, getattr(self.pose, "huber_px", 1.0), sigma)
         self.bending_solves += 1
         if (not np.isfinite(solve.T_c1_c0).all() or not np.isfinite(solve.bending).all()
-                or solve.significance < BENDING_SIGNIFICANCE):
+                or solve.significance < self._bending_significance):
             return result, None
         self.bending_frames += 1
         self._recent_bending = (self._recent_bending + [solve.bending])[-BENDING_SHARED_FRAMES:]

@@ -76,12 +76,15 @@ def test_the_bending_estimate_is_checked_against_a_readout_time_and_its_modes():
     from dy3dgs.errors import ConfigError
     from dy3dgs.tracking.config import TrackerConfig
 
-    with pytest.raises(ConfigError, match="rolling_shutter_s"):
-        TrackerConfig.from_options(rolling_shutter_estimate="always", rolling_shutter_s=0.02)
+    for mode in ("always", "pose"):
+        with pytest.raises(ConfigError, match="rolling_shutter_s"):
+            TrackerConfig.from_options(rolling_shutter_estimate=mode, rolling_shutter_s=0.02)
     with pytest.raises(ConfigError, match="'sensor'"):
         TrackerConfig.from_options(rolling_shutter_estimate=True)
     with pytest.raises(ConfigError, match="rolling_shutter_prior_rad"):
         TrackerConfig.from_options(rolling_shutter_prior_rad=0.0)
+    with pytest.raises(ConfigError, match="rolling_shutter_significance"):
+        TrackerConfig.from_options(rolling_shutter_significance=-1.0)
 
 
 def test_a_monocular_run_leaves_the_bending_alone_by_default(box_room, room_frames):
@@ -90,3 +93,35 @@ def test_a_monocular_run_leaves_the_bending_alone_by_default(box_room, room_fram
     assert tracker.bending_solves == 0
     tracker, _, _ = run_tracker(box_room, frames, depth="map", rolling_shutter_estimate="always")
     assert tracker.bending_solves > 0
+
+
+def test_the_bending_can_correct_the_frames_pose_only(box_room, room_frames, monkeypatch):
+    """tracking.rolling_shutter_estimate=pose: each frame's solved bending corrects its pose, but no keyframe hands
+    one to bundle adjustment. (The room has a global shutter and its keyframes' bendings are not significant, so
+    the solve is stubbed to always find one.)"""
+    def always_bent(self, result, map_points, map_pixels):
+        return result, np.array([1e-3, 0.0, 0.0])
+
+    monkeypatch.setattr(Tracker, "_solve_bending", always_bent)
+    frames = room_frames[:21]
+    tracker, _, _ = run_tracker(box_room, frames, rolling_shutter_estimate="always")
+    assert sorted(tracker.map._kf_bending) == [10, 20]
+    tracker, _, _ = run_tracker(box_room, frames, rolling_shutter_estimate="pose")
+    assert tracker.map._kf_bending == {}
+
+
+def test_auto_resolves_the_bending_mode_by_depth_source(box_room):
+    """tracking.rolling_shutter_estimate=auto: pose and bundle adjustment with a sensor's depth, the frame's pose only
+    (with the stricter gate) on the tracker's own map depth; a number for the gate overrides both."""
+    from dy3dgs.tracking.tracker import BENDING_SIGNIFICANCE, POSE_BENDING_SIGNIFICANCE
+
+    def tracker(depth, **cfg):
+        return Tracker(box_room.intrinsics, build("flow", "dis"), build("depth", depth), build("mask", "fused"),
+                       build("pose", "single_pass"), rolling_shutter_estimate="auto", **cfg)
+
+    sensor, monocular = tracker("sensor"), tracker("map")
+    assert sensor._bending_mode == "always" and sensor._bending_significance == BENDING_SIGNIFICANCE
+    assert monocular._bending_mode == "pose" and monocular._bending_significance == POSE_BENDING_SIGNIFICANCE
+    assert tracker("map", rolling_shutter_significance=5.0)._bending_significance == 5.0
+    assert tracker("sensor", rolling_shutter_s=0.02)._bending_mode == "never"  # a given readout takes its place
+
