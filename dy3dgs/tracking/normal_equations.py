@@ -35,40 +35,65 @@ def pose_huber_system(R: np.ndarray, t: np.ndarray, points: np.ndarray, pixels: 
     jv = np.zeros(6)
     n_front = 0
     for k in range(points.shape[0]):
-        px, py, pz = points[k, 0], points[k, 1], points[k, 2]
-        X = R[0, 0] * px + R[0, 1] * py + R[0, 2] * pz + t[0]
-        Y = R[1, 0] * px + R[1, 1] * py + R[1, 2] * pz + t[1]
-        Z = R[2, 0] * px + R[2, 1] * py + R[2, 2] * pz + t[2]
+        X, Y, Z = _transform(R, t, points[k])
         if not Z > 1e-6:
             continue
         n_front += 1
         ru = fx * X / Z + cx - pixels[k, 0]
         rv = fy * Y / Z + cy - pixels[k, 1]
-        inv_z = 1.0 / Z
-        xz, yz = X * inv_z, Y * inv_z
-        ju[0], ju[1], ju[2] = fx * inv_z, 0.0, -fx * xz * inv_z
-        ju[3], ju[4], ju[5] = -fx * xz * yz, fx * (1 + xz * xz), -fx * yz
-        jv[0], jv[1], jv[2] = 0.0, fy * inv_z, -fy * yz * inv_z
-        jv[3], jv[4], jv[5] = -fy * (1 + yz * yz), fy * xz * yz, fy * xz
-        norm = np.sqrt(ru * ru + rv * rv)
-        w = 1.0 if norm <= huber_px else huber_px / max(norm, 1e-12)
-        for a in range(6):
-            g[a] += w * (ju[a] * ru + jv[a] * rv)
-            for b in range(a, 6):
-                H[a, b] += w * (ju[a] * ju[b] + jv[a] * jv[b])
-    for a in range(6):
+        _pose_rows(X, Y, Z, fx, fy, ju, jv)
+        _add_huber_weighted(H, g, ju, jv, ru, rv, huber_px)
+    _damp_and_mirror(H)
+    return H, g, n_front
+
+
+@njit(**_JIT)
+def _transform(R: np.ndarray, t: np.ndarray, p: np.ndarray) -> tuple[float, float, float]:
+    """R p + t for a (3,) point p."""
+    return (R[0, 0] * p[0] + R[0, 1] * p[1] + R[0, 2] * p[2] + t[0],
+            R[1, 0] * p[0] + R[1, 1] * p[1] + R[1, 2] * p[2] + t[1],
+            R[2, 0] * p[0] + R[2, 1] * p[1] + R[2, 2] * p[2] + t[2])
+
+
+@njit(**_JIT)
+def _pose_rows(X: float, Y: float, Z: float, fx: float, fy: float, ju: np.ndarray, jv: np.ndarray) -> None:
+    """ju[:6], jv[:6] <- d u / d delta and d v / d delta of the pixel of camera point (X, Y, Z), Z > 0, under a left
+    pose perturbation delta = (rho, omega) (`pose_base.pose_jacobian_rows` for one point)."""
+    inv_z = 1.0 / Z
+    xz, yz = X * inv_z, Y * inv_z
+    ju[0], ju[1], ju[2] = fx * inv_z, 0.0, -fx * xz * inv_z
+    ju[3], ju[4], ju[5] = -fx * xz * yz, fx * (1 + xz * xz), -fx * yz
+    jv[0], jv[1], jv[2] = 0.0, fy * inv_z, -fy * yz * inv_z
+    jv[3], jv[4], jv[5] = -fy * (1 + yz * yz), fy * xz * yz, fy * xz
+
+
+@njit(**_JIT)
+def _add_huber_weighted(H: np.ndarray, g: np.ndarray, ju: np.ndarray, jv: np.ndarray, ru: float, rv: float,
+                        huber_px: float) -> None:
+    """H (upper triangle) += w (ju ju^T + jv jv^T), g += w (ju ru + jv rv): one point's Huber-weighted share, w = 1
+    within `huber_px` of error (both axes together), huber_px / error beyond."""
+    norm = np.sqrt(ru * ru + rv * rv)
+    w = 1.0 if norm <= huber_px else huber_px / max(norm, 1e-12)
+    n = ju.shape[0]
+    for a in range(n):
+        g[a] += w * (ju[a] * ru + jv[a] * rv)
+        for b in range(a, n):
+            H[a, b] += w * (ju[a] * ju[b] + jv[a] * jv[b])
+
+
+@njit(**_JIT)
+def _damp_and_mirror(H: np.ndarray) -> None:
+    """H += 1e-6 I, and its lower triangle copied from the upper one."""
+    for a in range(H.shape[0]):
         H[a, a] += 1e-6
         for b in range(a):
             H[a, b] = H[b, a]
-    return H, g, n_front
 
 
 @njit(**_JIT)
 def _bent_point(R: np.ndarray, t: np.ndarray, b: np.ndarray, p: np.ndarray, s: float) -> tuple[float, float, float]:
     """Y = R p + t turned by its row's share s of the bending b (first order: Y + s b x Y)."""
-    X = R[0, 0] * p[0] + R[0, 1] * p[1] + R[0, 2] * p[2] + t[0]
-    Y = R[1, 0] * p[0] + R[1, 1] * p[1] + R[1, 2] * p[2] + t[1]
-    Z = R[2, 0] * p[0] + R[2, 1] * p[1] + R[2, 2] * p[2] + t[2]
+    X, Y, Z = _transform(R, t, p)
     return (X + s * (b[1] * Z - b[2] * Y), Y + s * (b[2] * X - b[0] * Z), Z + s * (b[0] * Y - b[1] * X))
 
 
@@ -95,26 +120,14 @@ def bending_huber_system(R: np.ndarray, t: np.ndarray, b: np.ndarray, points: np
             continue
         n_front += 1
         inv_z = 1.0 / Z
-        xz, yz = X * inv_z, Y * inv_z
-        ru = fx * xz + cx - pixels[k, 0]
-        rv = fy * yz + cy - pixels[k, 1]
-        ju[0], ju[1], ju[2] = fx * inv_z, 0.0, -fx * xz * inv_z
-        ju[3], ju[4], ju[5] = -fx * xz * yz, fx * (1 + xz * xz), -fx * yz
-        jv[0], jv[1], jv[2] = 0.0, fy * inv_z, -fy * yz * inv_z
-        jv[3], jv[4], jv[5] = -fy * (1 + yz * yz), fy * xz * yz, fy * xz
+        ru = fx * (X * inv_z) + cx - pixels[k, 0]
+        rv = fy * (Y * inv_z) + cy - pixels[k, 1]
+        _pose_rows(X, Y, Z, fx, fy, ju, jv)
         for a in range(3):
             ju[6 + a] = s * ju[3 + a]
             jv[6 + a] = s * jv[3 + a]
-        norm = np.sqrt(ru * ru + rv * rv)
-        w = 1.0 if norm <= huber_px else huber_px / max(norm, 1e-12)
-        for a in range(9):
-            g[a] += w * (ju[a] * ru + jv[a] * rv)
-            for c in range(a, 9):
-                H[a, c] += w * (ju[a] * ju[c] + jv[a] * jv[c])
-    for a in range(9):
-        H[a, a] += 1e-6
-        for c in range(a):
-            H[a, c] = H[c, a]
+        _add_huber_weighted(H, g, ju, jv, ru, rv, huber_px)
+    _damp_and_mirror(H)
     return H, g, n_front
 
 
@@ -138,10 +151,7 @@ def bending_huber_cost(R: np.ndarray, t: np.ndarray, b: np.ndarray, points: np.n
 @njit(**_JIT)
 def _camera_point(R_frame: np.ndarray, t_frame: np.ndarray, f: int, p: np.ndarray) -> tuple[float, float, float]:
     """Point p (3,) in camera f's frame: R_frame[f] @ p + t_frame[f]."""
-    R = R_frame[f]
-    return (R[0, 0] * p[0] + R[0, 1] * p[1] + R[0, 2] * p[2] + t_frame[f, 0],
-            R[1, 0] * p[0] + R[1, 1] * p[1] + R[1, 2] * p[2] + t_frame[f, 1],
-            R[2, 0] * p[0] + R[2, 1] * p[1] + R[2, 2] * p[2] + t_frame[f, 2])
+    return _transform(R_frame[f], t_frame[f], p)
 
 
 @njit(**_JIT)
