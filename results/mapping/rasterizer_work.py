@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 import torch
@@ -67,49 +69,93 @@ def lane_work(means2d, conics, opacities, ids, offsets, tiles_x) -> dict:
             "lanes_box_over_whole_rows": float((rows * width).sum()) / whole}
 
 
+@dataclass
+class BinnedView:
+    """One frame's view of a run's map, projected and binned at the mapping resolution (inputs of the compiled
+    forward pass; float32 tensors from the cpu renderer)."""
+
+    frame: int
+    width: int
+    height: int
+    means2d: torch.Tensor  # (G, 2)
+    conics: torch.Tensor  # (G, 3)
+    opacities: torch.Tensor  # (G,)
+    features: torch.Tensor  # (G, 4): RGB and depth
+    ids: torch.Tensor  # tile-list entries (Gaussian indices)
+    offsets: torch.Tensor  # (tiles + 1,) start of each tile's list in `ids`
+    tiles_x: int
+
+    def forward(self, ops, t_min: float = TRANSMITTANCE_MIN):
+        """The compiled forward pass of this view at transmittance floor `t_min` -> (out (H*W, 4), alphas,
+        t_final, last blended entry per pixel)."""
+        return ops.rasterize_forward(self.means2d, self.conics, self.opacities, self.features, None, self.ids,
+                                     self.offsets, 1, self.height, self.width, TILE, ALPHA_MAX, ALPHA_MIN, t_min, 1)
+
+    def tile_of_pixel(self) -> np.ndarray:
+        """(H, W) index of each pixel's tile."""
+        return (np.arange(self.height)[:, None] // TILE) * self.tiles_x + np.arange(self.width)[None, :] // TILE
+
+
+def binned_views(run_dir: Path, count: int) -> tuple[int, list[int], Iterator[BinnedView]]:
+    """The map of bench.py run folder `run_dir` (`map.ply`, `trajectory.txt`, `config.yaml`) -> (its number of
+    Gaussians, the mapping resolution [width, height], its views from `count` evenly spaced frames of its
+    trajectory, one at a time)."""
+    cfg = OmegaConf.load(run_dir / "config.yaml")
+    sequence = registry.build("dataset", cfg.seq)
+    resolution = cfg.mapping.get("resolution")  # [width, height], or null: the frames' own
+    intrinsics = sequence.intrinsics.resized(*resolution) if resolution is not None else sequence.intrinsics
+    W, H = intrinsics.width, intrinsics.height
+    g = renderable_from_ply(run_dir / "map.ply")
+    trajectory = read_tum_trajectory(run_dir / "trajectory.txt")
+    renderer = registry.build("renderer", "cpu")
+
+    def views() -> Iterator[BinnedView]:
+        for index in np.linspace(0, len(trajectory) - 1, count).round().astype(int):
+            viewmat, K = _camera(trajectory.poses[index], intrinsics)
+            with torch.no_grad():
+                _, _, meta = renderer.rasterize(g["means"], g["quats"], g["scales"], g["opacities"], g["colors"],
+                                                viewmat, K, W, H, render_mode="RGB+D")
+            yield BinnedView(int(index), W, H, meta["means2d"].reshape(-1, 2).contiguous(),
+                             meta["conics"].reshape(-1, 3).contiguous(), g["opacities"].contiguous(),
+                             torch.cat([g["colors"], meta["depths"].reshape(-1, 1)], 1).contiguous(),
+                             meta["gaussian_ids"], meta["tile_offsets"], meta["tiles_x"])
+
+    return len(g["means"]), [W, H], views()
+
+
+def compiled_kernel():
+    """The compiled rasterizer's ops, or exit with why not (these diagnostics read its outputs)."""
+    ops = load_kernel()
+    if ops is None:
+        raise SystemExit("the compiled rasterizer could not be built here; this diagnostic reads its outputs")
+    return ops
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--views", type=int, default=5)
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "rasterizer_work.json")
     args = parser.parse_args()
-    cfg = OmegaConf.load(args.run_dir / "config.yaml")
-    ops = load_kernel()
-    if ops is None:
-        raise SystemExit("the compiled rasterizer could not be built here; this diagnostic reads its outputs")
-    sequence = registry.build("dataset", cfg.seq)
-    resolution = cfg.mapping.get("resolution")  # [width, height], or null: the frames' own
-    intrinsics = sequence.intrinsics.resized(*resolution) if resolution is not None else sequence.intrinsics
-    W, H = intrinsics.width, intrinsics.height
-    g = renderable_from_ply(args.run_dir / "map.ply")
-    trajectory = read_tum_trajectory(args.run_dir / "trajectory.txt")
-    renderer = registry.build("renderer", "cpu")
+    ops = compiled_kernel()
+    gaussians, resolution, binned = binned_views(args.run_dir, args.views)
     views = []
-    for index in np.linspace(0, len(trajectory) - 1, args.views).round().astype(int):
-        viewmat, K = _camera(trajectory.poses[index], intrinsics)
+    for v in binned:
         with torch.no_grad():
-            _, _, meta = renderer.rasterize(g["means"], g["quats"], g["scales"], g["opacities"], g["colors"],
-                                            viewmat, K, W, H, render_mode="RGB+D")
-            means2d = meta["means2d"].reshape(-1, 2).contiguous()
-            conics = meta["conics"].reshape(-1, 3).contiguous()
-            features = torch.cat([g["colors"], meta["depths"].reshape(-1, 1)], 1).contiguous()
-            ids, offsets = meta["gaussian_ids"], meta["tile_offsets"]
-            _, _, t_final, last = ops.rasterize_forward(means2d, conics, g["opacities"].contiguous(), features, None,
-                                                        ids, offsets, 1, H, W, TILE, ALPHA_MAX, ALPHA_MIN,
-                                                        TRANSMITTANCE_MIN, 1)
-        offsets_np, tiles_x = offsets.numpy(), meta["tiles_x"]
-        tile_of_pixel = (np.arange(H)[:, None] // TILE) * tiles_x + np.arange(W)[None, :] // TILE
-        depth_blended = last.reshape(H, W).numpy() - offsets_np[tile_of_pixel]
+            _, _, t_final, last = v.forward(ops)
+        offsets_np = v.offsets.numpy()
+        tile_of_pixel = v.tile_of_pixel()
+        depth_blended = last.reshape(v.height, v.width).numpy() - offsets_np[tile_of_pixel]
         list_length = np.diff(offsets_np)[tile_of_pixel]
-        view = {"frame": int(index), "entries_per_tile": float(np.diff(offsets_np).mean()),
+        view = {"frame": v.frame, "entries_per_tile": float(np.diff(offsets_np).mean()),
                 "pixels_blend_share_of_their_list": float(depth_blended.sum() / max(list_length.sum(), 1)),
                 "t_final_quantiles_50_90_99": [float(q) for q in np.quantile(t_final.numpy(), [0.5, 0.9, 0.99])],
-                **lane_work(means2d.numpy().astype(np.float64), conics.numpy().astype(np.float64),
-                            g["opacities"].numpy().astype(np.float64), ids.numpy(), offsets_np, tiles_x)}
+                **lane_work(v.means2d.numpy().astype(np.float64), v.conics.numpy().astype(np.float64),
+                            v.opacities.numpy().astype(np.float64), v.ids.numpy(), offsets_np, v.tiles_x)}
         views.append(view)
         print(json.dumps(view))
     keys = [k for k, v in views[0].items() if isinstance(v, float)]
-    record = {"run_dir": str(args.run_dir), "gaussians": int(len(g["means"])), "resolution": [W, H],
+    record = {"run_dir": str(args.run_dir), "gaussians": gaussians, "resolution": resolution,
               "views": views, "mean_over_views": {k: float(np.mean([v[k] for v in views])) for k in keys},
               "command": f"python results/mapping/rasterizer_work.py {args.run_dir} --views {args.views}",
               **provenance()}
