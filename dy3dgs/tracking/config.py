@@ -27,16 +27,17 @@ class FrontEndConfig:
     the map depth where the points cover less of the view than this, scaled to the points and only when it agrees
     with them (MAD of the log depth ratio); point_fill_levels: holes up to ~2**levels px from a map point are
     interpolated (0 = off); rolling_shutter_s: the camera's top-to-bottom readout time (s), 0 = global shutter
-    (`rolling_shutter.py`); rolling_shutter_estimate: 'sensor' | 'always' | 'pose' | 'never', instead solve each
-    frame's bending (the rotation over its readout) with its pose from the map tracks, and unbend keyframe
-    observations in bundle adjustment with it (`rolling_shutter.refine_pose_bending`; needs no readout time):
-    'sensor' with a depth sensor's depth only, where it gains on nearly every scene; monocular, a bending the
+    (`rolling_shutter.py`); rolling_shutter_estimate: 'auto' | 'sensor' | 'always' | 'pose' | 'never', instead
+    solve each frame's bending (the rotation over its readout) with its pose from the map tracks, and unbend
+    keyframe observations in bundle adjustment with it (`rolling_shutter.refine_pose_bending`; needs no readout
+    time): 'sensor' with a depth sensor's depth only, where it gains on nearly every scene; monocular, a bending the
     keyframes share can bend the map instead, and with the depth network it loses on the smooth paths; 'pose'
     solves every frame's bending for its own pose only and leaves bundle adjustment unbent; 'auto' is 'sensor'
     with a depth sensor, 'pose' on the tracker's own map depth (monocular) and 'never' with a depth network
-    (results/rolling_shutter_notes.md); rolling_shutter_significance: the fit's gain, in residual variances, a
-    bending needs to be kept (null: 16 where keyframes hand it to bundle adjustment, 64 in 'pose'); a given `rolling_shutter_s` takes its place; rolling_shutter_prior_rad: the least width
-    of that solve's zero-mean prior on the bending (rad; its width is the recent steps' median rotation);
+    (results/rolling_shutter_notes.md); a given `rolling_shutter_s` takes its place; rolling_shutter_prior_rad:
+    the least width of that solve's zero-mean prior on the bending (rad; its width is the recent steps' median
+    rotation); rolling_shutter_significance: the fit's gain, in residual variances, a bending needs to be kept
+    (null: 16 where keyframes hand it to bundle adjustment, 64 in 'pose');
     mask_colour_band_px, mask_colour_iterations: the dynamic mask carried into each frame has the pixels within
     this many processing px of its boundary re-labelled by the frame's colours, this many times
     (`masks/colour_refine.py`; 0 = off)."""
