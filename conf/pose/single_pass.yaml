@@ -10,3 +10,6 @@ min_inlier_ratio: 0.25  # lower inlier ratio = failed solve
 min_map_points: 40      # map correspondences needed to solve against the map
 map_ransac_px: 2.0      # RANSAC threshold for map correspondences (px)
 seed: 0                 # RNG seed of the correspondence thinning, added to the run's seed (seed + repeat)
+motion_prior_px: null    # motion prior of the map solve: a change of translation whose image motion at the map
+                         # points' median depth is this many px costs as much as one point 1 px off (null = none)
+motion_prior_rotation_px: null  # ... and the same for a change of rotation (null = none)

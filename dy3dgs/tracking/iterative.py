@@ -25,13 +25,15 @@ class IterativePose(SinglePassPose):
     def __init__(self, rounds: int = 3, start_scale: float = 2.0, end_scale: float = 1.0, grid_step: int = 4,
                  max_points: int = 1200, ransac_px: float = 1.5, ransac_iterations: int = 100,
                  huber_px: float = 1.0, min_inliers: int = 40, min_inlier_ratio: float = 0.25,
-                 min_map_points: int = 40, map_ransac_px: float = 2.0, seed: int = 0) -> None:
+                 min_map_points: int = 40, map_ransac_px: float = 2.0, seed: int = 0,
+                 motion_prior_px: float | None = None, motion_prior_rotation_px: float | None = None) -> None:
         if rounds < 1:
             raise ConfigError(f"pose.rounds={rounds} must be >= 1")
         if not start_scale >= end_scale > 0:
             raise ConfigError(f"pose.start_scale={start_scale} must be >= pose.end_scale={end_scale} > 0")
         super().__init__(grid_step, max_points, ransac_px, ransac_iterations, huber_px, min_inliers,
-                         min_inlier_ratio, min_map_points, map_ransac_px, seed)
+                         min_inlier_ratio, min_map_points, map_ransac_px, seed, motion_prior_px,
+                         motion_prior_rotation_px)
         self.rounds = rounds
         self.start_scale, self.end_scale = start_scale, end_scale
 

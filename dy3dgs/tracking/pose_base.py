@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from dy3dgs.geometry import se3_exp
+from dy3dgs.geometry import invert, se3_exp
 from dy3dgs.masks.base import sample_grid
 from dy3dgs.tracking.normal_equations import pose_huber_system
 
@@ -23,6 +23,7 @@ class PoseInputs:
     """flow: HxWx2 float32 (t-1 -> t); depth0: HxW float32 metres of frame t-1 (0 = unknown) or None;
     static: HxW bool, True = usable for tracking (not dynamic); K: 3x3 at this resolution; rgb0, rgb1: HxWx3 uint8;
     T_c1_c0_prior: 4x4 guess (e.g. constant velocity) or None;
+    constant_velocity: 4x4 the previous frame's relative motion (the centre of a motion prior, `MotionPrior`), or None;
     map_points, map_pixels: (n, 3) static map points in frame t-1 camera coordinates and (n, 2) where their
     flow-chained tracks are in frame t, or None - long-baseline correspondences (the point was observed at its
     keyframe), which keep frame-to-frame errors from accumulating between keyframes."""
@@ -36,6 +37,43 @@ class PoseInputs:
     T_c1_c0_prior: np.ndarray | None = None
     map_points: np.ndarray | None = None
     map_pixels: np.ndarray | None = None
+    constant_velocity: np.ndarray | None = None
+
+
+@dataclass
+class MotionPrior:
+    """A Gaussian prior on a relative pose, beside its reprojection errors: the solve then minimises
+    sum_i Huber(|r_i| px) + |dt|^2 / translation_sigma^2 + |dw|^2 / rotation_sigma^2, where (dt, dw) is the
+    departure of T_c1_c0 from `centre` (the constant-velocity prediction: the change of velocity, in the points'
+    length units and radians). A sigma is the departure that costs as much as one point one pixel off; inf = no
+    prior on that part.
+
+    Why: between close frames a sideways translation and a turn move the pixels nearly alike, and the solve trades
+    one for the other, frame by frame, where the image (a rolling shutter, noise) gives it a reason. A handheld
+    camera's centre hardly accelerates from one frame to the next, its orientation does; a prior on the
+    translation's change takes the traded part out of the centre and leaves the rotation to the pixels."""
+
+    centre: np.ndarray
+    translation_sigma: float
+    rotation_sigma: float = float("inf")
+
+    def information(self) -> np.ndarray:
+        """6x6 diagonal information in (rho, omega) order."""
+        return np.diag([1.0 / self.translation_sigma ** 2] * 3 + [1.0 / self.rotation_sigma ** 2] * 3)
+
+    def residual(self, T: np.ndarray) -> np.ndarray:
+        """(6,) departure (dt, dw) of 4x4 T from the centre, in the left-perturbation coordinates of
+        `refine_pose_huber` (T <- exp(delta) T moves it by delta, to first order)."""
+        E = T @ invert(self.centre)
+        return np.concatenate([E[:3, 3], rotation_vector(E[:3, :3])])
+
+
+def rotation_vector(R: np.ndarray) -> np.ndarray:
+    """3x3 rotation -> (3,) axis-angle vector (rad), for the small rotations between frames (below 179 deg)."""
+    cos = min(1.0, max(-1.0, (np.trace(R) - 1.0) / 2.0))
+    theta = np.arccos(cos)
+    vee = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
+    return vee if theta < 1e-8 else vee * (theta / np.sin(theta))
 
 
 @dataclass
@@ -160,8 +198,9 @@ def pose_jacobian_rows(Y: np.ndarray, fx: float, fy: float) -> tuple[np.ndarray,
 
 
 def refine_pose_huber(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: np.ndarray,
-                      huber_px: float, iterations: int = 6) -> np.ndarray:
-    """Gauss-Newton on the reprojection error with Huber weights (iteratively reweighted least squares).
+                      huber_px: float, iterations: int = 6, prior: MotionPrior | None = None) -> np.ndarray:
+    """Gauss-Newton on the reprojection error with Huber weights (iteratively reweighted least squares), plus the
+    motion prior's quadratic term where one is given.
 
     4x4 initial T (camera-0 points -> camera-1), (n, 3) points, (n, 2) observed pixels -> refined 4x4 T.
     Left perturbation T <- exp(delta) T, delta = (rho, omega)."""
@@ -174,6 +213,10 @@ def refine_pose_huber(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: 
                                           pixels, fx, fy, cx, cy, float(huber_px))
         if n_front < 6:
             break
+        if prior is not None:
+            W = prior.information()
+            H = H + W
+            g = g + W @ prior.residual(T)
         delta = -np.linalg.solve(H, g)
         T = se3_exp(delta) @ T
         if np.linalg.norm(delta) < 1e-7:
@@ -183,8 +226,9 @@ def refine_pose_huber(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: 
 
 def solve_pnp_robust(points: np.ndarray, pixels: np.ndarray, K: np.ndarray, prior: np.ndarray | None,
                      ransac_px: float, iterations: int, min_inliers: int, min_inlier_ratio: float,
-                     huber_px: float) -> PoseResult:
-    """PnP-RANSAC (OpenCV, seeded with the prior when given) then Huber IRLS refinement on the inliers.
+                     huber_px: float, motion_prior: MotionPrior | None = None) -> PoseResult:
+    """PnP-RANSAC (OpenCV, seeded with the prior when given) then Huber IRLS refinement on the inliers, with
+    `motion_prior`'s term where given (RANSAC's choice of inliers stays the pixels' alone).
 
     (n, 3) camera-0 points, (n, 2) frame-1 pixels -> PoseResult (T_c1_c0 = prior or identity when it fails)."""
     fallback = prior.copy() if prior is not None else np.eye(4)
@@ -209,7 +253,7 @@ def solve_pnp_robust(points: np.ndarray, pixels: np.ndarray, K: np.ndarray, prio
     T[:3, :3] = cv2.Rodrigues(rvec)[0]
     T[:3, 3] = tvec.ravel()
     inl = inl.ravel()
-    T = refine_pose_huber(T, points[inl], pixels[inl], K, huber_px)
+    T = refine_pose_huber(T, points[inl], pixels[inl], K, huber_px, prior=motion_prior)
     uv, Y = reprojection(T, points, K)
     err = np.linalg.norm(uv - pixels, axis=1)
     inliers = (err < ransac_px) & (Y[:, 2] > 0)

@@ -304,7 +304,7 @@ class Tracker:
             else:
                 map_points = map_pixels = None
             result = self.pose(PoseInputs(flow, prev.depth, ~grown, self.K, prev.rgb, small.rgb, guess,
-                                          map_points, map_pixels))
+                                          map_points, map_pixels, constant_velocity=prior))
             t2 = time.perf_counter()
             timings["mask"] += (t1 - t0) * 1e3
             timings["pose"] += (t2 - t1) * 1e3

@@ -141,3 +141,45 @@ def test_a_tight_refit_sheds_a_movers_pull_that_a_one_pixel_huber_fit_keeps():
     tight = refine_pose_tight(loose, points, pixels, K, 0.25)
     assert np.linalg.norm(loose[:3, 3] - camera[:3, 3]) > 0.002  # pulled by the mover
     assert np.linalg.norm(tight[:3, 3] - camera[:3, 3]) < 0.001
+
+
+def test_motion_prior_residual_is_the_departure_from_its_centre():
+    from dy3dgs.geometry import so3_log
+    from dy3dgs.tracking.pose_base import MotionPrior
+    centre = se3_exp(np.array([0.02, 0.0, 0.01, 0.0, 0.01, 0.0]))
+    delta = np.array([0.003, -0.001, 0.002, 0.004, -0.002, 0.001])
+    prior = MotionPrior(centre, translation_sigma=0.01, rotation_sigma=0.01)
+    residual = prior.residual(se3_exp(delta) @ centre)
+    assert np.allclose(residual, delta, atol=2e-5)  # first order in delta
+    R = se3_exp(np.array([0, 0, 0, 0.3, -0.2, 0.5]))[:3, :3]
+    assert np.allclose(MotionPrior(np.eye(4), 1.0).residual(np.block([[R, np.zeros((3, 1))], [np.zeros((1, 3)), 1]]))[3:],
+                       so3_log(R))
+
+
+def test_a_translation_prior_pulls_an_ambiguous_solve_to_the_constant_velocity_and_none_leaves_it():
+    """Far points seen by a narrow camera: a sideways step and a turn explain their pixels nearly alike. Noisy pixels
+    then push the solve along that valley; a prior on the change of translation holds the centre near the
+    constant-velocity prediction, and the turn still comes from the pixels."""
+    rng = np.random.default_rng(1)
+    points = rng.uniform([-1.0, -0.8, 6.0], [1.0, 0.8, 6.5], (300, 3))
+    truth = se3_exp(np.array([0.004, 0.0, 0.0, 0.0, 0.002, 0.0]))
+    pixels, _ = reprojection(truth, points, K)
+    pixels += rng.normal(0, 0.3, pixels.shape)
+    pose = build("pose", "single_pass")
+    with_prior = build("pose", {"name": "single_pass", "motion_prior_px": 0.05})
+    inputs = PoseInputs(np.zeros((240, 320, 2), np.float32), None, np.ones((240, 320), bool), K,
+                        T_c1_c0_prior=truth, map_points=points, map_pixels=pixels, constant_velocity=truth)
+    free, held = pose(inputs).T_c1_c0, with_prior(inputs).T_c1_c0
+    free_error = np.linalg.norm(free[:3, 3] - truth[:3, 3])
+    held_error = np.linalg.norm(held[:3, 3] - truth[:3, 3])
+    assert held_error < 0.3 * free_error
+    # measured: 1.27 cm and 0.12 deg off without the prior, 0.002 cm and 0.035 deg with it
+    assert rotation_angle_deg(held[:3, :3] @ truth[:3, :3].T) < 0.5 * rotation_angle_deg(free[:3, :3] @ truth[:3, :3].T)
+    # without a constant velocity to centre on, the option does nothing
+    inputs.constant_velocity = None
+    assert np.allclose(with_prior(inputs).T_c1_c0, free)
+
+
+def test_a_motion_prior_below_zero_is_a_config_error():
+    with pytest.raises(ConfigError, match="motion_prior_px"):
+        build("pose", {"name": "single_pass", "motion_prior_px": 0.0})
