@@ -7,6 +7,14 @@ groundtruth.txt. Per run: ATE (Sim(3), cm); the ground truth's median camera ste
 (deg); the RMS and median error of the aligned camera centres' steps (cm); the RMS error of each step's rotation
 (deg). A step error far above the true step, with ATE of the same size, is jitter of each frame's pose rather than
 drift. `results/rolling_shutter_notes.md` (session 21) reads these figures for the handheld box replay.
+
+With --conditioning, a second table says how well ATE itself is conditioned on the run: the ground truth's extent
+(cm, the largest of its three ranges); the orientation the position-only Sim(3) alignment leaves between the
+aligned estimate and the truth (deg, the angle of their chordal mean relative rotation: a few degrees where the path
+is large against its errors, tens where a path of a few centimetres lets the alignment turn it to fit its noise);
+the rotation drift, alignment-free (deg, RMS over the frames of the angle between the estimated and the true
+rotation from the middle frame); and ATE split into its slow part (the error smoothed over 15 frames) and the
+rest (RMS, cm; ATE^2 is about the sum of their squares).
 """
 
 from __future__ import annotations
@@ -48,12 +56,44 @@ def step_errors(run_dir: Path) -> dict:
             "rotation_step_error_rms_deg": float(np.sqrt(np.mean(rotation_error ** 2)))}
 
 
+def _chordal_mean_angle_deg(R: np.ndarray) -> float:
+    """Angle (deg) of the chordal mean of (n, 3, 3) rotations (their sum projected onto SO(3))."""
+    u, _, vt = np.linalg.svd(R.sum(axis=0))
+    mean = u @ np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))]) @ vt
+    return float(_angle_deg(mean[None])[0])
+
+
+def conditioning(run_dir: Path, smooth_frames: int = 15) -> dict:
+    """The --conditioning figures of one run folder (see the module docstring)."""
+    cfg = OmegaConf.load(run_dir / "config.yaml")
+    sequence = registry.build("dataset", cfg.seq)
+    result = ate(read_tum_trajectory(Path(sequence.root) / "groundtruth.txt"),
+                 read_tum_trajectory(run_dir / "trajectory.txt"))
+    est, gt = result.aligned_est.poses, result.gt_matched.poses
+    offset = _chordal_mean_angle_deg(np.einsum("nji,njk->nik", gt[:, :3, :3], est[:, :3, :3]))
+    mid = len(est) // 2
+    rel_est = np.einsum("ji,njk->nik", est[mid, :3, :3], est[:, :3, :3])
+    rel_gt = np.einsum("ji,njk->nik", gt[mid, :3, :3], gt[:, :3, :3])
+    drift = _angle_deg(np.einsum("nji,njk->nik", rel_gt, rel_est))
+    error = 100 * (est[:, :3, 3] - gt[:, :3, 3])
+    half = smooth_frames // 2
+    padded = np.pad(error, ((half, half), (0, 0)), mode="edge")
+    slow = np.stack([np.convolve(padded[:, j], np.ones(smooth_frames) / smooth_frames, mode="valid")
+                     for j in range(3)], axis=1)
+    rms = lambda x: float(np.sqrt(np.mean(np.sum(x ** 2, axis=1))))  # noqa: E731
+    return {"ate_cm": 100 * result.rmse_m, "extent_cm": 100 * float(np.ptp(gt[:, :3, 3], axis=0).max()),
+            "orientation_offset_deg": offset, "rotation_drift_rms_deg": float(np.sqrt(np.mean(drift ** 2))),
+            "slow_cm": rms(slow), "fast_cm": rms(error - slow)}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("runs", nargs="+", metavar="LABEL=RUN_DIR")
     parser.add_argument("--out", type=Path, help="also write the table to this markdown file")
     parser.add_argument("--title", default="Frame-to-frame step errors")
     parser.add_argument("--how", default="", help="how the runs were made (written above the table)")
+    parser.add_argument("--conditioning", action="store_true",
+                        help="add the table of the path's extent, alignment and slow / fast error")
     args = parser.parse_args()
     lines = ["| run | frames | ATE (cm) | true step (cm) | true step (deg) | centre step error RMS / median (cm) | "
              "rotation step error RMS (deg) |", "| --- | --- | --- | --- | --- | --- | --- |"]
@@ -63,6 +103,15 @@ def main() -> None:
         lines.append(f"| {label or folder} | {e['frames']} | {e['ate_cm']:.2f} | {e['gt_step_cm']:.2f} | "
                      f"{e['gt_step_deg']:.3f} | {e['centre_step_error_rms_cm']:.3f} / "
                      f"{e['centre_step_error_median_cm']:.3f} | {e['rotation_step_error_rms_deg']:.3f} |")
+    if args.conditioning:
+        lines += ["", "| run | ATE (cm) | true path extent (cm) | orientation left by the alignment (deg) | "
+                  "rotation drift RMS (deg) | ATE slow (15 frames) / fast (cm) |", "| --- | --- | --- | --- | --- | --- |"]
+        for spec in args.runs:
+            label, _, folder = spec.rpartition("=")
+            c = conditioning(Path(folder))
+            lines.append(f"| {label or folder} | {c['ate_cm']:.2f} | {c['extent_cm']:.1f} | "
+                         f"{c['orientation_offset_deg']:.1f} | {c['rotation_drift_rms_deg']:.2f} | "
+                         f"{c['slow_cm']:.2f} / {c['fast_cm']:.2f} |")
     text = "\n".join(lines) + "\n"
     print(text, end="")
     if args.out:
