@@ -65,7 +65,7 @@ rolling_shutter_s: 0.0      # the camera's top-to-bottom readout time (s; 0 = gl
                             # (results/rolling_shutter.md). KNOWN FAULT: told a readout close to the frame interval
                             # (0.028-0.033 s at 30 Hz) tracking breaks (box tuning seed 10: 7-22 cm, frames lost,
                             # maps rebuilt; results/rolling_shutter_long_readout.md); leave it at 0 for such cameras
-rolling_shutter_estimate: sensor # auto | sensor | always | pose | never: solve each frame's bending (rotation over its
+rolling_shutter_estimate: auto # auto | sensor | always | pose | never: solve each frame's bending (rotation over its
                             # readout) with its pose from the map tracks and unbend keyframe observations in BA
                             # with it; needs no readout time (a rolling_shutter_s above takes its place).
                             # sensor: with a depth sensor's depth only, where the tuning seeds gained on 7 of 8
@@ -75,8 +75,11 @@ rolling_shutter_estimate: sensor # auto | sensor | always | pose | never: solve 
                             # pose: every frame's bending corrects its own pose only; bundle adjustment stays unbent
                             # (monocular tuning seeds, with its stricter gate below: 4-8 % better on the mean with
                             # the generator's rolling shutter, level with a global shutter, but 17 % worse plane drift
-                            # on the real M3DGR clip). auto: sensor with a depth sensor, pose monocular, never with
-                            # the depth network
+                            # on the real M3DGR clip). auto (the default since session 22): sensor with a depth
+                            # sensor, pose monocular, never with the depth network. Why the default: along the real
+                            # TUM fr3 camera paths (faster, more turning), monocular, it took the mean over 9
+                            # path-scene cells from 14.4 to 8.8 cm (tuning seeds; DSO about as far off as the old
+                            # default; results/tum_paths.md)
 rolling_shutter_prior_rad: 0.0001 # least width of the bending's zero-mean prior (rad); its width is the
                             # recent steps' median rotation
 rolling_shutter_significance: null # a bending is kept where it lowers the fit's cost by this many residual variances

@@ -27,7 +27,7 @@ class FrontEndConfig:
     the map depth where the points cover less of the view than this, scaled to the points and only when it agrees
     with them (MAD of the log depth ratio); point_fill_levels: holes up to ~2**levels px from a map point are
     interpolated (0 = off); rolling_shutter_s: the camera's top-to-bottom readout time (s), 0 = global shutter
-    (`rolling_shutter.py`); rolling_shutter_estimate: 'auto' | 'sensor' | 'always' | 'pose' | 'never', instead
+    (`rolling_shutter.py`); rolling_shutter_estimate: 'auto' (default) | 'sensor' | 'always' | 'pose' | 'never', instead
     solve each frame's bending (the rotation over its readout) with its pose from the map tracks, and unbend
     keyframe observations in bundle adjustment with it (`rolling_shutter.refine_pose_bending`; needs no readout
     time): 'sensor' with a depth sensor's depth only, where it gains on nearly every scene; monocular, a bending the
@@ -59,7 +59,7 @@ class FrontEndConfig:
     render_fill_tolerance: float = 0.05
     point_fill_levels: int = 4
     rolling_shutter_s: float = 0.0
-    rolling_shutter_estimate: str = "sensor"
+    rolling_shutter_estimate: str = "auto"
     rolling_shutter_prior_rad: float = 1e-4
     rolling_shutter_significance: float | None = None
     mask_colour_band_px: int = 3

@@ -87,12 +87,13 @@ def test_the_bending_estimate_is_checked_against_a_readout_time_and_its_modes():
         TrackerConfig.from_options(rolling_shutter_significance=-1.0)
 
 
-def test_a_monocular_run_leaves_the_bending_alone_by_default(box_room, room_frames):
+def test_a_monocular_run_solves_the_bending_for_its_frames_only_by_default(box_room, room_frames):
+    """The default `auto` is `pose` monocular: every frame's bending is solved, none reaches bundle adjustment."""
     frames = [(f.__class__(f.index, f.timestamp, f.rgb, None), m, T) for f, m, T in room_frames[:15]]
     tracker, _, _ = run_tracker(box_room, frames, depth="map")
+    assert tracker._bending_mode == "pose" and tracker.bending_solves > 0 and not tracker.map._kf_bending
+    tracker, _, _ = run_tracker(box_room, frames, depth="map", rolling_shutter_estimate="never")
     assert tracker.bending_solves == 0
-    tracker, _, _ = run_tracker(box_room, frames, depth="map", rolling_shutter_estimate="always")
-    assert tracker.bending_solves > 0
 
 
 def test_the_bending_can_correct_the_frames_pose_only(box_room, room_frames, monkeypatch):
