@@ -1,11 +1,12 @@
 """Compare tuning sets written by scripts/tune_seeds.sh: ATE RMSE (cm) per run and the mean per scene.
 
-    python scripts/tune_compare.py base other [...] [--dir tuning] [--sim3 | --mask]   (markdown on stdout)
+    python scripts/tune_compare.py base other [...] [--dir tuning] [--sim3 | --mask] [--tracked]   (markdown on stdout)
 
 By default the ATE each run printed (Sim(3) for monocular runs, SE(3) for RGB-D ones); --sim3 reads every run's
 Sim(3)-aligned ATE from its metrics.json instead (`ate_rmse_sim3_m`), the figure that compares RGB-D with
 monocular runs; --mask the dynamic mask's IoU, precision and recall there (`mask_iou`, ...; per scene, the mean
-over its runs).
+over its runs). --tracked adds the frames each run tracked to its cell (a peer such as DSO scores only those), and
+the scene table a last row, the mean over every scene.
 """
 
 from __future__ import annotations
@@ -17,6 +18,16 @@ from collections import defaultdict
 from pathlib import Path
 
 ATE = re.compile(r"ATE RMSE ([\d.]+) cm")
+FRAMES = re.compile(r"frames (\d+) \(lost")
+
+
+def load_tracked(folder: Path) -> dict[str, int | None]:
+    """run tag -> the frames it tracked, as its summary line printed them (None where it printed none)."""
+    runs = {}
+    for path in sorted(folder.glob("*.txt")):
+        match = FRAMES.search(path.read_text())
+        runs[path.stem] = int(match.group(1)) if match else None
+    return runs
 
 
 def load(folder: Path, sim3: bool = False) -> dict[str, float]:
@@ -70,18 +81,24 @@ def main() -> None:
     parser.add_argument("--dir", default=str(Path(__file__).resolve().parents[1] / "tuning"))
     parser.add_argument("--sim3", action="store_true", help="every run's Sim(3)-aligned ATE (RGB-D against monocular)")
     parser.add_argument("--mask", action="store_true", help="the dynamic mask's IoU, precision and recall per scene")
+    parser.add_argument("--tracked", action="store_true", help="frames tracked beside each run's ATE; mean over scenes")
     args = parser.parse_args()
     if args.mask:
         print_mask_scores(args.names, Path(args.dir))
         return
     sets = [load(Path(args.dir) / name, args.sim3) for name in args.names]
+    tracked = [load_tracked(Path(args.dir) / name) for name in args.names] if args.tracked else None
     tags = sorted(set().union(*sets))
     print("| run | " + " | ".join(args.names) + " |")
     print("|---" * (len(args.names) + 1) + "|")
     scenes: dict[str, list[list[float]]] = defaultdict(lambda: [[] for _ in sets])
     for tag in tags:
         values = [s.get(tag, float("nan")) for s in sets]
-        print(f"| {tag} | " + " | ".join(f"{v:.2f}" for v in values) + " |")
+        if tracked is None:
+            cells = [f"{v:.2f}" for v in values]
+        else:
+            cells = [f"{v:.2f} ({t.get(tag)})" if t.get(tag) is not None else f"{v:.2f}" for v, t in zip(values, tracked)]
+        print(f"| {tag} | " + " | ".join(cells) + " |")
         for i, v in enumerate(values):
             scenes[tag.rsplit("_", 1)[0]][i].append(v)
     print()
@@ -89,6 +106,9 @@ def main() -> None:
     print("|---" * (len(args.names) + 1) + "|")
     for scene, columns in sorted(scenes.items()):
         print(f"| {scene} | " + " | ".join(f"{sum(c) / len(c):.2f}" for c in columns) + " |")
+    if args.tracked:
+        means = [[sum(scenes[k][i]) / len(scenes[k][i]) for k in scenes] for i in range(len(sets))]
+        print("| mean over the scenes | " + " | ".join(f"{sum(m) / len(m):.2f}" for m in means) + " |")
 
 
 if __name__ == "__main__":

@@ -64,7 +64,10 @@ rolling_shutter_s: 0.0      # the camera's top-to-bottom readout time (s; 0 = gl
                             # 1.01 -> 0.83 cm on the tuning seeds) but loses on walking and every handheld replay
                             # (results/rolling_shutter.md). KNOWN FAULT: told a readout close to the frame interval
                             # (0.028-0.033 s at 30 Hz) tracking breaks (box tuning seed 10: 7-22 cm, frames lost,
-                            # maps rebuilt; results/rolling_shutter_long_readout.md); leave it at 0 for such cameras
+                            # maps rebuilt; results/rolling_shutter_long_readout.md); leave it at 0 for such cameras.
+                            # KNOWN FAULT 2: along the real TUM walking_xyz path even the true 0.02 breaks it (22.5 /
+                            # 22.8 cm against 7.3 / 4.0 without; its rotation-only correction from the neighbouring
+                            # frames' rates, results/tum_paths.md); the default auto estimate does better there
 rolling_shutter_estimate: auto # auto | sensor | always | pose | never: solve each frame's bending (rotation over its
                             # readout) with its pose from the map tracks and unbend keyframe observations in BA
                             # with it; needs no readout time (a rolling_shutter_s above takes its place).
