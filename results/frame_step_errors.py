@@ -36,12 +36,17 @@ def _angle_deg(R: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)))
 
 
-def step_errors(run_dir: Path) -> dict:
-    """The figures of one run folder (see the module docstring)."""
+def _aligned(run_dir: Path):
+    """The Sim(3) ATE result of one run folder against its sequence's ground truth (aligned_est, gt_matched)."""
     cfg = OmegaConf.load(run_dir / "config.yaml")
     sequence = registry.build("dataset", cfg.seq)
-    result = ate(read_tum_trajectory(Path(sequence.root) / "groundtruth.txt"),
-                 read_tum_trajectory(run_dir / "trajectory.txt"))
+    return ate(read_tum_trajectory(Path(sequence.root) / "groundtruth.txt"),
+               read_tum_trajectory(run_dir / "trajectory.txt"))
+
+
+def step_errors(run_dir: Path) -> dict:
+    """The figures of one run folder (see the module docstring)."""
+    result = _aligned(run_dir)
     est, gt = result.aligned_est.poses, result.gt_matched.poses
     step_est, step_gt = np.diff(est[:, :3, 3], axis=0), np.diff(gt[:, :3, 3], axis=0)
     centre_error = np.linalg.norm(step_est - step_gt, axis=1)
@@ -65,10 +70,7 @@ def _chordal_mean_angle_deg(R: np.ndarray) -> float:
 
 def conditioning(run_dir: Path, smooth_frames: int = 15) -> dict:
     """The --conditioning figures of one run folder (see the module docstring)."""
-    cfg = OmegaConf.load(run_dir / "config.yaml")
-    sequence = registry.build("dataset", cfg.seq)
-    result = ate(read_tum_trajectory(Path(sequence.root) / "groundtruth.txt"),
-                 read_tum_trajectory(run_dir / "trajectory.txt"))
+    result = _aligned(run_dir)
     est, gt = result.aligned_est.poses, result.gt_matched.poses
     offset = _chordal_mean_angle_deg(np.einsum("nji,njk->nik", gt[:, :3, :3], est[:, :3, :3]))
     mid = len(est) // 2
@@ -97,19 +99,18 @@ def main() -> None:
     args = parser.parse_args()
     lines = ["| run | frames | ATE (cm) | true step (cm) | true step (deg) | centre step error RMS / median (cm) | "
              "rotation step error RMS (deg) |", "| --- | --- | --- | --- | --- | --- | --- |"]
-    for spec in args.runs:
-        label, _, folder = spec.rpartition("=")
-        e = step_errors(Path(folder))
-        lines.append(f"| {label or folder} | {e['frames']} | {e['ate_cm']:.2f} | {e['gt_step_cm']:.2f} | "
+    runs = [(label or folder, Path(folder)) for label, _, folder in (spec.rpartition("=") for spec in args.runs)]
+    for label, folder in runs:
+        e = step_errors(folder)
+        lines.append(f"| {label} | {e['frames']} | {e['ate_cm']:.2f} | {e['gt_step_cm']:.2f} | "
                      f"{e['gt_step_deg']:.3f} | {e['centre_step_error_rms_cm']:.3f} / "
                      f"{e['centre_step_error_median_cm']:.3f} | {e['rotation_step_error_rms_deg']:.3f} |")
     if args.conditioning:
         lines += ["", "| run | ATE (cm) | true path extent (cm) | orientation left by the alignment (deg) | "
                   "rotation drift RMS (deg) | ATE slow (15 frames) / fast (cm) |", "| --- | --- | --- | --- | --- | --- |"]
-        for spec in args.runs:
-            label, _, folder = spec.rpartition("=")
-            c = conditioning(Path(folder))
-            lines.append(f"| {label or folder} | {c['ate_cm']:.2f} | {c['extent_cm']:.1f} | "
+        for label, folder in runs:
+            c = conditioning(folder)
+            lines.append(f"| {label} | {c['ate_cm']:.2f} | {c['extent_cm']:.1f} | "
                          f"{c['orientation_offset_deg']:.1f} | {c['rotation_drift_rms_deg']:.2f} | "
                          f"{c['slow_cm']:.2f} / {c['fast_cm']:.2f} |")
     text = "\n".join(lines) + "\n"
