@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from dy3dgs.geometry import invert, se3_exp
+from dy3dgs.geometry import invert, se3_exp, so3_log
 from dy3dgs.masks.base import sample_grid
 from dy3dgs.tracking.normal_equations import pose_huber_system
 
@@ -65,15 +65,7 @@ class MotionPrior:
         """(6,) departure (dt, dw) of 4x4 T from the centre, in the left-perturbation coordinates of
         `refine_pose_huber` (T <- exp(delta) T moves it by delta, to first order)."""
         E = T @ invert(self.centre)
-        return np.concatenate([E[:3, 3], rotation_vector(E[:3, :3])])
-
-
-def rotation_vector(R: np.ndarray) -> np.ndarray:
-    """3x3 rotation -> (3,) axis-angle vector (rad), for the small rotations between frames (below 179 deg)."""
-    cos = min(1.0, max(-1.0, (np.trace(R) - 1.0) / 2.0))
-    theta = np.arccos(cos)
-    vee = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
-    return vee if theta < 1e-8 else vee * (theta / np.sin(theta))
+        return np.concatenate([E[:3, 3], so3_log(E[:3, :3])])
 
 
 @dataclass
@@ -208,13 +200,13 @@ def refine_pose_huber(T: np.ndarray, points: np.ndarray, pixels: np.ndarray, K: 
     points = np.ascontiguousarray(points, dtype=np.float64)
     pixels = np.ascontiguousarray(pixels, dtype=np.float64)
     fx, fy, cx, cy = float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])
+    W = prior.information() if prior is not None else None
     for _ in range(iterations):
         H, g, n_front = pose_huber_system(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]), points,
                                           pixels, fx, fy, cx, cy, float(huber_px))
         if n_front < 6:
             break
         if prior is not None:
-            W = prior.information()
             H = H + W
             g = g + W @ prior.residual(T)
         delta = -np.linalg.solve(H, g)

@@ -151,9 +151,11 @@ def test_motion_prior_residual_is_the_departure_from_its_centre():
     prior = MotionPrior(centre, translation_sigma=0.01, rotation_sigma=0.01)
     residual = prior.residual(se3_exp(delta) @ centre)
     assert np.allclose(residual, delta, atol=2e-5)  # first order in delta
-    R = se3_exp(np.array([0, 0, 0, 0.3, -0.2, 0.5]))[:3, :3]
-    assert np.allclose(MotionPrior(np.eye(4), 1.0).residual(np.block([[R, np.zeros((3, 1))], [np.zeros((1, 3)), 1]]))[3:],
-                       so3_log(R))
+    # a large turn away from a turned centre: the rotation part is log(R R_centre^T), the left-perturbation order
+    T = se3_exp(np.array([0.1, 0, 0, 0.3, -0.2, 0.5]))
+    R_centre = centre[:3, :3]
+    assert np.allclose(prior.residual(T)[3:], so3_log(T[:3, :3] @ R_centre.T))
+    assert not np.allclose(prior.residual(T)[3:], so3_log(R_centre.T @ T[:3, :3]))
 
 
 def test_a_translation_prior_pulls_an_ambiguous_solve_to_the_constant_velocity_and_none_leaves_it():
