@@ -21,27 +21,30 @@ ATE = re.compile(r"ATE RMSE ([\d.]+) cm")
 FRAMES = re.compile(r"frames (\d+) \(lost")
 
 
-def load_tracked(folder: Path) -> dict[str, int | None]:
-    """run tag -> the frames it tracked, as its summary line printed them (None where it printed none)."""
+def summary_field(folder: Path, pattern: re.Pattern, convert, missing) -> dict:
+    """run tag -> `convert` of the first group `pattern` finds in the run's summary line (its .txt), else `missing`."""
     runs = {}
     for path in sorted(folder.glob("*.txt")):
-        match = FRAMES.search(path.read_text())
-        runs[path.stem] = int(match.group(1)) if match else None
+        match = pattern.search(path.read_text())
+        runs[path.stem] = convert(match.group(1)) if match else missing
     return runs
+
+
+def load_tracked(folder: Path) -> dict[str, int | None]:
+    """run tag -> the frames it tracked, as its summary line printed them (None where it printed none)."""
+    return summary_field(folder, FRAMES, int, None)
 
 
 def load(folder: Path, sim3: bool = False) -> dict[str, float]:
     """run tag ('walking_10', 'hh_box_11') -> ATE cm (NaN where the run failed or printed none); sim3: the
     Sim(3)-aligned ATE of the run's metrics.json (runs/<tag>/) instead of the printed one."""
+    if not sim3:
+        return summary_field(folder, ATE, float, float("nan"))
     runs = {}
     for path in sorted(folder.glob("*.txt")):
-        if sim3:
-            metrics = folder / "runs" / path.stem / "metrics.json"
-            value = json.loads(metrics.read_text()).get("ate_rmse_sim3_m") if metrics.exists() else None
-            runs[path.stem] = 100 * value if value is not None else float("nan")
-            continue
-        match = ATE.search(path.read_text())
-        runs[path.stem] = float(match.group(1)) if match else float("nan")
+        metrics = folder / "runs" / path.stem / "metrics.json"
+        value = json.loads(metrics.read_text()).get("ate_rmse_sim3_m") if metrics.exists() else None
+        runs[path.stem] = 100 * value if value is not None else float("nan")
     return runs
 
 
