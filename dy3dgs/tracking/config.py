@@ -79,7 +79,11 @@ class LocalMapConfig:
     first seen (ties each window to the older map);
     triangulation_min_deg: smallest triangulation angle of a new monocular point; triangulate_every_frame: also
     triangulate unmapped tracks at every frame, not only at keyframes; reacquire_below: monocular, when fewer map
-    points than this are tracked, points whose tracks died (an occluder passed) are looked for again (0 = off)."""
+    points than this are tracked, points whose tracks died (an occluder passed) are looked for again (0 = off);
+    thin_map_below, thin_map_min_deg: monocular, while fewer map points than thin_map_below are tracked (0 = never),
+    unmapped tracks are triangulated at every frame with thin_map_min_deg as their smallest angle (a fast turn
+    sweeps the map out of view faster than keyframe-time triangulation at triangulation_min_deg refills it;
+    `LocalMap.thin`)."""
 
     keyframe_every: int = 10
     min_map_points: int = 80
@@ -94,6 +98,8 @@ class LocalMapConfig:
     triangulation_min_deg: float = 1.0
     triangulate_every_frame: bool = False
     reacquire_below: int = 200
+    thin_map_below: int = 0
+    thin_map_min_deg: float = 0.5
 
 
 @dataclass
@@ -155,6 +161,9 @@ class TrackerConfig:
 
     def validate(self) -> None:
         fe, lm = self.front_end, self.local_map
+        if lm.thin_map_below < 0 or not lm.thin_map_min_deg > 0:
+            raise ConfigError(f"tracking.thin_map_below={lm.thin_map_below} must be >= 0 (0 = off) and "
+                              f"tracking.thin_map_min_deg={lm.thin_map_min_deg} > 0 (degrees)")
         if lm.ba_window < 2:
             raise ConfigError(f"tracking.ba_window={lm.ba_window} must be >= 2 keyframes (7 by default)")
         if fe.process_width < 16 or (fe.process_height is not None and fe.process_height < 16):

@@ -204,10 +204,21 @@ class LocalMap:
         bad[has] = (z <= 0) | (np.linalg.norm(uv - self.tracks.positions[has], axis=1) > max_px)
         self.tracks.drop(~bad)
 
+    @property
+    def thin(self) -> bool:
+        """True while fewer map points than `thin_map_below` are tracked (never when it is 0): a fast turn is
+        sweeping the map out of view. The tracker then triangulates at every frame and `triangulate_new` accepts
+        rays meeting at `thin_map_min_deg`. Why: along a real turning path (TUM fr3 walk_rpy, 1.8 deg per frame
+        with 0.3 cm of translation) the map shrank from ~1,500 tracked points to 30-80 in a strip of the view; the
+        pose solve on such a strip reads the turn as a sideways translation (its direction 50-100 deg off), and
+        with the wrong poses the new tracks never passed the triangulation tests (results/turning_paths.md)."""
+        return self.config.thin_map_below > 0 and self.mapped_count() < self.config.thin_map_below
+
     def triangulate_new(self, T_wc: np.ndarray) -> None:
         """Triangulate unmapped tracks between their birth keyframe (the longest baseline they have) and the current
         pose T_wc; kept where both views see the point in front, reproject within 1.5 px and the rays meet at more
-        than `triangulation_min_deg`."""
+        than `triangulation_min_deg` (`thin_map_min_deg` while the map is `thin`)."""
+        min_deg = self.config.thin_map_min_deg if self.thin else self.config.triangulation_min_deg
         tracks = self.tracks
         ids_now, uv_now = tracks.ids, tracks.positions
         unmapped = ~tracks.has_point(ids_now)
@@ -229,7 +240,7 @@ class LocalMap:
                 proj = Xc[:, :2] / np.maximum(Xc[:, 2:], 1e-9) * [self.K[0, 0], self.K[1, 1]] + self.K[:2, 2]
                 err = np.maximum(err, np.linalg.norm(proj - uv, axis=1))
             angle = parallax_deg(Xa, T_b @ invert(T_a))
-            good = (Xa[:, 2] > 0) & (Xb[:, 2] > 0) & (err < 1.5) & (angle > self.config.triangulation_min_deg)
+            good = (Xa[:, 2] > 0) & (Xb[:, 2] > 0) & (err < 1.5) & (angle > min_deg)
             tracks.xyz[ids[good]] = Xw[good]
 
     def point_depth(self, T_wc: np.ndarray, intrinsics: Intrinsics, splat_px: int) -> np.ndarray | None:

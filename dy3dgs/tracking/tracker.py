@@ -337,7 +337,7 @@ class Tracker:
         self.tracks.advance(flow, unsafe, predicted)
         if not lost:
             self.map.drop_track_outliers(T_wc)
-            if self._map_only and self.config.local_map.triangulate_every_frame:
+            if self._map_only and (self.config.local_map.triangulate_every_frame or self.map.thin):
                 self.map.triangulate_new(T_wc)
         anchor = self.map.latest_keyframe
         n_mapped = self.map.mapped_count()
