@@ -1,0 +1,74 @@
+"""A thin map (a fast turn swept its points out of view) accepts new points at a smaller ray angle."""
+
+import numpy as np
+
+from dy3dgs.tracking.config import LocalMapConfig
+from dy3dgs.tracking.local_map import LocalMap
+from dy3dgs.tracking.track_refinement import TrackRefinementConfig
+from dy3dgs.tracking.two_view import parallax_deg
+from dy3dgs.types import Intrinsics
+
+INTR = Intrinsics(fx=260.0, fy=260.0, cx=159.5, cy=119.5, width=320, height=240)
+DEPTH_M = 2.0
+BASELINE_M = 0.025  # sideways: rays at 2 m meet at ~0.7 deg, between thin_map_min_deg (0.5) and 1.0
+
+
+def _map_with_unmapped_tracks(**config) -> tuple[LocalMap, np.ndarray, np.ndarray]:
+    """Tracks born at keyframe 0 (identity pose) on points 2 m away, now seen from a camera moved BASELINE_M to the
+    right, each track at its point's true projection -> (map, track ids, the moved camera's T_wc)."""
+    local_map = LocalMap(LocalMapConfig(**config), TrackRefinementConfig(full_resolution=False), INTR, True,
+                         np.random.default_rng(0))
+    tracks = local_map.tracks
+    ids = tracks.spawn(240, 320, 16)
+    uv = tracks.positions.copy()
+    local_map.add_keyframe(0, np.eye(4), None)
+    tracks.observe(0)
+    X = np.column_stack([(uv[:, 0] - INTR.cx) / INTR.fx, (uv[:, 1] - INTR.cy) / INTR.fy, np.ones(len(uv))]) * DEPTH_M
+    T_wc = np.eye(4)
+    T_wc[0, 3] = BASELINE_M
+    moved = X - T_wc[:3, 3]
+    tracks.positions[:] = moved[:, :2] / moved[:, 2:] * [INTR.fx, INTR.fy] + [INTR.cx, INTR.cy]
+    return local_map, ids, T_wc
+
+
+def test_the_scene_sits_between_the_two_angles():
+    local_map, ids, T_wc = _map_with_unmapped_tracks()
+    uv = local_map.tracks.birth_uv[ids]
+    X = np.column_stack([(uv[:, 0] - INTR.cx) / INTR.fx, (uv[:, 1] - INTR.cy) / INTR.fy, np.ones(len(uv))]) * DEPTH_M
+    angles = parallax_deg(X, np.linalg.inv(T_wc))
+    assert 0.5 < angles.min() and angles.max() < 1.0
+
+
+def test_a_healthy_map_keeps_the_one_degree_test():
+    local_map, ids, T_wc = _map_with_unmapped_tracks()  # thin_map_below = 0: never thin
+    assert not local_map.thin
+    local_map.triangulate_new(T_wc)
+    assert not local_map.tracks.has_point(ids).any()
+
+
+def test_a_thin_map_maps_the_same_tracks_at_their_true_depth():
+    local_map, ids, T_wc = _map_with_unmapped_tracks(thin_map_below=10_000)
+    assert local_map.thin
+    local_map.triangulate_new(T_wc)
+    mapped = local_map.tracks.has_point(ids)
+    assert mapped.mean() > 0.9
+    assert np.allclose(local_map.tracks.xyz[ids[mapped], 2], DEPTH_M, rtol=1e-3)
+
+
+def test_the_map_stops_being_thin_once_it_holds_enough_points():
+    local_map, ids, T_wc = _map_with_unmapped_tracks(thin_map_below=len(_map_with_unmapped_tracks()[1]) // 2)
+    assert local_map.thin
+    local_map.triangulate_new(T_wc)
+    assert not local_map.thin
+
+
+def test_a_negative_threshold_or_angle_is_a_config_error_naming_the_setting():
+    import pytest
+
+    from dy3dgs.errors import ConfigError
+    from dy3dgs.tracking.config import TrackerConfig
+
+    with pytest.raises(ConfigError, match="thin_map_below=-1"):
+        TrackerConfig.from_options(thin_map_below=-1)
+    with pytest.raises(ConfigError, match="thin_map_min_deg=0"):
+        TrackerConfig.from_options(thin_map_below=100, thin_map_min_deg=0)
