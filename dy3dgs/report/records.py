@@ -460,10 +460,29 @@ def _torch_version() -> str:
         return "absent"
 
 
+# the libraries whose numerics a trajectory depends on besides torch (pyproject pins only their lower bounds, so a
+# fresh install takes the newest release: session 23 found single monocular runs of the walking scene several cm
+# apart between two installs of the same commit, the static scene's identical)
+NUMERIC_LIBRARIES = ("numpy", "scipy", "opencv-python-headless", "numba")
+
+
+def _library_versions() -> str:
+    """'numpy 2.4.6, scipy 1.17.1, ...' for NUMERIC_LIBRARIES ('absent' where one is not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    parts = []
+    for name in NUMERIC_LIBRARIES:
+        try:
+            parts.append(f"{name} {version(name)}")
+        except PackageNotFoundError:
+            parts.append(f"{name} absent")
+    return ", ".join(parts)
+
+
 def provenance(repo: str | Path | None = None) -> dict[str, Any]:
     """Where and with what a run was made: git_commit ("unknown" outside a checkout), dirty (tracked files
     modified), device ("cpu" or the CUDA device name), cpu (model name), date (ISO 8601, UTC), host, python,
-    torch."""
+    torch, libraries (the versions of NUMERIC_LIBRARIES)."""
     repo = Path(repo) if repo is not None else Path(__file__).resolve().parents[2]
     commit = _git(["rev-parse", "HEAD"], repo)
     status = _git(["status", "--porcelain", "--untracked-files=no"], repo) if commit else None
@@ -476,6 +495,7 @@ def provenance(repo: str | Path | None = None) -> dict[str, Any]:
         "host": socket.gethostname(),
         "python": platform.python_version(),
         "torch": _torch_version(),
+        "libraries": _library_versions(),
     }
 
 

@@ -127,7 +127,8 @@ def test_config_hash_is_stable_and_ignores_volatile_keys():
 
 def test_provenance_fields():
     info = provenance()
-    assert set(info) >= {"git_commit", "dirty", "device", "date", "host", "python", "torch"}
+    assert set(info) >= {"git_commit", "dirty", "device", "date", "host", "python", "torch", "libraries"}
+    assert "numpy " + np.__version__ in info["libraries"] and "opencv-python-headless" in info["libraries"]
     assert info["git_commit"] == "unknown" or len(info["git_commit"]) == 40
     assert isinstance(info["dirty"], bool)
     assert info["device"]
