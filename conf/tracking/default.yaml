@@ -53,7 +53,7 @@ reacquire_below: 200        # monocular: below this many tracked map points, re-
                             # a person close in front empties the map and forced re-initialisations, which reset the
                             # scale: tuning seeds 10-13 walking 3.35 -> 1.02 cm mean, handheld walking 2.19 -> 1.50)
 triangulate_every_frame: false  # monocular: triangulate new points every frame, not only at keyframes
-thin_map_below: 0           # monocular: while fewer map points than this are tracked (0 = never), triangulate at
+thin_map_below: 400         # monocular: while fewer map points than this are tracked (0 = never), triangulate at
                             # every frame and accept ... (a fast turn sweeps the map out of view; results/turning_paths.md)
 thin_map_min_deg: 0.5       # ... rays meeting at this angle (degrees) instead of triangulation_min_deg
 render_fill_below: 0.0      # Gaussian-map render fills the map depth when points cover less of the view (0 = never:
