@@ -54,8 +54,14 @@ reacquire_below: 200        # monocular: below this many tracked map points, re-
                             # scale: tuning seeds 10-13 walking 3.35 -> 1.02 cm mean, handheld walking 2.19 -> 1.50)
 triangulate_every_frame: false  # monocular: triangulate new points every frame, not only at keyframes
 thin_map_below: 400         # monocular: while fewer map points than this are tracked (0 = never), triangulate at
-                            # every frame and accept ... (a fast turn sweeps the map out of view; results/turning_paths.md)
-thin_map_min_deg: 0.5       # ... rays meeting at this angle (degrees) instead of triangulation_min_deg
+                            # every frame and accept ... A fast turn sweeps the map out of view (TUM walk_rpy: ~1,050
+                            # points -> 43-81 in a strip) and the poses solved on the strip never let new tracks
+                            # pass the 1 deg test. Tuning seeds 10-13, 0 -> 400 (cm, results/turning_paths.md): walk_rpy
+                            # box 12.7 -> 7.6, static 7.3 -> 2.4, walking 12.4 -> 13.5; handheld box 1.25 -> 0.82,
+                            # walking 1.63 -> 1.32, balloon 0.91 -> 0.76; static camera + person 1.17 -> 0.73; box,
+                            # static, balloon level; COST: walking 1.05 -> 1.50 (every seed worse)
+thin_map_min_deg: 0.5       # ... rays meeting at this angle (degrees) instead of triangulation_min_deg (both changes
+                            # made everywhere instead cost 20-86 % on four of the five plain scenes)
 render_fill_below: 0.0      # Gaussian-map render fills the map depth when points cover less of the view (0 = never:
                             # measured no more accurate than the point fill, at 28 % of the tracking FPS) ...
 render_fill_tolerance: 0.05 # ... scaled to the points, and only when it agrees with them (MAD of log depth ratio)
