@@ -69,7 +69,15 @@ def run_instrumented(overrides: list[str]) -> None:
 def window_rows(run_dir: Path, window: int) -> list[dict]:
     """The per-window figures of one run folder (see the module docstring)."""
     result = _aligned(run_dir)
-    est, gt = result.aligned_est.poses, result.gt_matched.poses
+    counts = None
+    if (run_dir / MAP_POINTS_FILE).exists():
+        counts = np.loadtxt(run_dir / MAP_POINTS_FILE, comments="#", ndmin=2)
+    return window_figures(result.aligned_est.poses, result.gt_matched.poses, window, counts)
+
+
+def window_figures(est: np.ndarray, gt: np.ndarray, window: int, counts: np.ndarray | None = None) -> list[dict]:
+    """(n, 4, 4) aligned estimated and true camera-to-world poses of the same frames (metres), frames per window,
+    and optionally map_points.txt's rows (frame, live, mapped, spread) -> one dict per window of steps."""
     # steps in each camera's own frame: R_i^T (c_{i+1} - c_i), the same for any alignment but its scale
     step_gt = np.einsum("nji,nj->ni", gt[:-1, :3, :3], gt[1:, :3, 3] - gt[:-1, :3, 3])
     step_est = np.einsum("nji,nj->ni", est[:-1, :3, :3], est[1:, :3, 3] - est[:-1, :3, 3])
@@ -80,9 +88,6 @@ def window_rows(run_dir: Path, window: int) -> list[dict]:
     direction_deg = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
     rotation_error = _angle_deg(np.einsum("nji,njk->nik", rel_gt, rel_est))
     position_error = np.linalg.norm(est[:, :3, 3] - gt[:, :3, 3], axis=1)
-    counts = None
-    if (run_dir / MAP_POINTS_FILE).exists():
-        counts = np.loadtxt(run_dir / MAP_POINTS_FILE, comments="#", ndmin=2)
     rows = []
     for start in range(0, len(step_gt), window):
         s = slice(start, min(start + window, len(step_gt)))
@@ -94,7 +99,7 @@ def window_rows(run_dir: Path, window: int) -> list[dict]:
                "rotation_error_deg": float(rotation_error[s].mean()),
                "position_error_cm": 100 * float(position_error[s].mean())}
         if counts is not None:
-            # map_points.txt rows are by frame index; the trajectory's rows are the frames in order
+            # map_points.txt rows are by frame index; the trajectory's rows are the frames in order from 0
             inside = (counts[:, 0] >= start) & (counts[:, 0] < s.stop)
             row["mapped"] = float(counts[inside, 2].mean()) if inside.any() else float("nan")
             row["mapped_spread_px"] = float(np.nanmean(counts[inside, 3])) if inside.any() else float("nan")
