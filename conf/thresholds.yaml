@@ -54,7 +54,8 @@ synthetic:
       known_failure: "since the tracker rework (track refinement, 24abe43..461dbc2; measured at 9d50ffe) mask=none
         tracks these clips about as well as fused (balloon 60 frames: ratios 0.97, 1.01, 3.84 - seed 2 is worse
         WITH the mask; walking 40: 1.06, 0.99, 0.41; box 60: 0.88, 0.68, 0.89): re-set this gate (a longer or more
-        dynamic clip) or make the mask pay again"
+        dynamic clip) or make the mask pay again. At d141e6c (thin-map rule on) balloon 60 frames reads 1.15, 0.51,
+        0.33: the median is at the ceiling's edge, so this xfail may turn into an error on another install"
       measured: {seeds: [1.1495, 0.5089, 0.3280], median: 0.5089, note: '2026-12-25, at d141e6c (thin-map rule on; without it walking seed 2 0.0059, balloon seed 1 0.0033, the ratio 1.04), 2-core CPU'}
 
 # real: `make test-slow`, only for sequences present under the data root. The ceiling of each sequence is
