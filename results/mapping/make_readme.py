@@ -56,7 +56,7 @@ def full_table() -> str:
     for name, label in (("full_runs_tuning_low", "before: `mapping=low` (the former default), same tree"),
                         ("full_runs_tuning", "320x240 defaults without the hole fill"),
                         ("full_runs_tuning_fill", "current default (with `fill_holes_at_finish`)"),
-                        ("full_runs", "current default on the reported seeds 0-2 (at 6da9fff: no depth loss on the tracker's map depth; 2026-12-20, one run at a time)")):
+                        ("full_runs", "current default on the reported seeds 0-2 (at e206180, the tracker's defaults of session 23; 2026-12-25, one run at a time)")):
         r = load(f"{name}.json")
         if r is None:
             parts.append(f"{label}: not measured")
