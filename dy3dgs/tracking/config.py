@@ -98,7 +98,7 @@ class LocalMapConfig:
     triangulation_min_deg: float = 1.0
     triangulate_every_frame: bool = False
     reacquire_below: int = 200
-    thin_map_below: int = 0
+    thin_map_below: int = 400
     thin_map_min_deg: float = 0.5
 
 

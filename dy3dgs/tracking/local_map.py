@@ -209,8 +209,8 @@ class LocalMap:
         """True while fewer map points than `thin_map_below` are tracked (never when it is 0): a fast turn is
         sweeping the map out of view. The tracker then triangulates at every frame and `triangulate_new` accepts
         rays meeting at `thin_map_min_deg`. Why: along a real turning path (TUM fr3 walk_rpy, 1.8 deg per frame
-        with 0.3 cm of translation) the map shrank from ~1,500 tracked points to 30-80 in a strip of the view; the
-        pose solve on such a strip reads the turn as a sideways translation (its direction 50-100 deg off), and
+        with 0.3 cm of translation) the map shrank from about 1,050 tracked points to 43-81 in a strip of the view; the
+        pose solve on such a strip reads the turn as a sideways translation (its direction 50-80 deg off), and
         with the wrong poses the new tracks never passed the triangulation tests (results/turning_paths.md)."""
         return self.config.thin_map_below > 0 and self.mapped_count() < self.config.thin_map_below
 

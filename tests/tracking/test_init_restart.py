@@ -31,9 +31,12 @@ def test_the_reference_restarts_when_its_tracks_fall_below_the_floor(box_room):
     """About 1,200 tracks are spawned and ~1,065 are left at frame 3: a floor of 1,100 restarts the reference
     there once; the map then starts from frame 3 (the old reference is no keyframe any more), every frame keeps a
     pose, and the motion after the start is the one the plain start estimates over the same frames."""
-    plain, plain_estimate = run(box_room)
+    # the thin-map rule off: it is on by default and, on this 25-frame start whose map stays under its 400 points,
+    # it moves the two starts apart (translation direction from the start to the end: cosine to the truth 0.77 ->
+    # 0.61 plain, 0.83 -> 0.77 restarted; session 23), which is the rule's weakness, not the restart's
+    plain, plain_estimate = run(box_room, thin_map_below=0)
     assert plain.initialiser.restarts == 0 and plain.keyframe_indices[0] == 0
-    tracker, estimate = run(box_room, init_restart_below=1100)
+    tracker, estimate = run(box_room, init_restart_below=1100, thin_map_below=0)
     assert tracker.initialiser.restarts == 1
     first = tracker.keyframe_indices[0]
     assert first > 0 and 0 not in tracker.keyframe_indices

@@ -32,7 +32,7 @@ def _map_with_unmapped_tracks(**config) -> tuple[LocalMap, np.ndarray, np.ndarra
 
 
 def test_the_scene_sits_between_the_two_angles():
-    local_map, ids, T_wc = _map_with_unmapped_tracks()
+    local_map, ids, T_wc = _map_with_unmapped_tracks(thin_map_below=0)
     uv = local_map.tracks.birth_uv[ids]
     X = np.column_stack([(uv[:, 0] - INTR.cx) / INTR.fx, (uv[:, 1] - INTR.cy) / INTR.fy, np.ones(len(uv))]) * DEPTH_M
     angles = parallax_deg(X, np.linalg.inv(T_wc))
@@ -40,14 +40,14 @@ def test_the_scene_sits_between_the_two_angles():
 
 
 def test_a_healthy_map_keeps_the_one_degree_test():
-    local_map, ids, T_wc = _map_with_unmapped_tracks()  # thin_map_below = 0: never thin
+    local_map, ids, T_wc = _map_with_unmapped_tracks(thin_map_below=0)  # 0: never thin
     assert not local_map.thin
     local_map.triangulate_new(T_wc)
     assert not local_map.tracks.has_point(ids).any()
 
 
 def test_a_thin_map_maps_the_same_tracks_at_their_true_depth():
-    local_map, ids, T_wc = _map_with_unmapped_tracks(thin_map_below=10_000)
+    local_map, ids, T_wc = _map_with_unmapped_tracks()  # the default, 400, is above the 300 tracks here
     assert local_map.thin
     local_map.triangulate_new(T_wc)
     mapped = local_map.tracks.has_point(ids)
@@ -56,7 +56,8 @@ def test_a_thin_map_maps_the_same_tracks_at_their_true_depth():
 
 
 def test_the_map_stops_being_thin_once_it_holds_enough_points():
-    local_map, ids, T_wc = _map_with_unmapped_tracks(thin_map_below=len(_map_with_unmapped_tracks()[1]) // 2)
+    local_map, ids, T_wc = _map_with_unmapped_tracks(
+        thin_map_below=len(_map_with_unmapped_tracks(thin_map_below=0)[1]) // 2)
     assert local_map.thin
     local_map.triangulate_new(T_wc)
     assert not local_map.thin
