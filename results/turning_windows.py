@@ -87,13 +87,14 @@ def window_figures(est: np.ndarray, gt: np.ndarray, window: int, counts: np.ndar
         np.linalg.norm(step_gt, axis=1) * np.linalg.norm(step_est, axis=1), 1e-12)
     direction_deg = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
     rotation_error = _angle_deg(np.einsum("nji,njk->nik", rel_gt, rel_est))
+    true_turn = _angle_deg(rel_gt)
     position_error = np.linalg.norm(est[:, :3, 3] - gt[:, :3, 3], axis=1)
     rows = []
     for start in range(0, len(step_gt), window):
         s = slice(start, min(start + window, len(step_gt)))
         row = {"frames": f"{start}-{s.stop}",
                "true_step_cm": 100 * float(np.linalg.norm(step_gt[s], axis=1).mean()),
-               "true_turn_deg": float(_angle_deg(rel_gt[s]).mean()),
+               "true_turn_deg": float(true_turn[s].mean()),
                "est_step_cm": 100 * float(np.linalg.norm(step_est[s], axis=1).mean()),
                "direction_error_deg": float(np.median(direction_deg[s])),
                "rotation_error_deg": float(rotation_error[s].mean()),

@@ -13,9 +13,9 @@ DEPTH_M = 2.0
 BASELINE_M = 0.025  # sideways: rays at 2 m meet at ~0.7 deg, between thin_map_min_deg (0.5) and 1.0
 
 
-def _map_with_unmapped_tracks(**config) -> tuple[LocalMap, np.ndarray, np.ndarray]:
+def _map_with_unmapped_tracks(**config) -> tuple[LocalMap, np.ndarray, np.ndarray, np.ndarray]:
     """Tracks born at keyframe 0 (identity pose) on points 2 m away, now seen from a camera moved BASELINE_M to the
-    right, each track at its point's true projection -> (map, track ids, the moved camera's T_wc)."""
+    right, each track at its point's true projection -> (map, track ids, the moved camera's T_wc, (n, 3) points)."""
     local_map = LocalMap(LocalMapConfig(**config), TrackRefinementConfig(full_resolution=False), INTR, True,
                          np.random.default_rng(0))
     tracks = local_map.tracks
@@ -28,26 +28,24 @@ def _map_with_unmapped_tracks(**config) -> tuple[LocalMap, np.ndarray, np.ndarra
     T_wc[0, 3] = BASELINE_M
     moved = X - T_wc[:3, 3]
     tracks.positions[:] = moved[:, :2] / moved[:, 2:] * [INTR.fx, INTR.fy] + [INTR.cx, INTR.cy]
-    return local_map, ids, T_wc
+    return local_map, ids, T_wc, X
 
 
 def test_the_scene_sits_between_the_two_angles():
-    local_map, ids, T_wc = _map_with_unmapped_tracks(thin_map_below=0)
-    uv = local_map.tracks.birth_uv[ids]
-    X = np.column_stack([(uv[:, 0] - INTR.cx) / INTR.fx, (uv[:, 1] - INTR.cy) / INTR.fy, np.ones(len(uv))]) * DEPTH_M
+    _, _, T_wc, X = _map_with_unmapped_tracks(thin_map_below=0)
     angles = parallax_deg(X, np.linalg.inv(T_wc))
     assert 0.5 < angles.min() and angles.max() < 1.0
 
 
 def test_a_healthy_map_keeps_the_one_degree_test():
-    local_map, ids, T_wc = _map_with_unmapped_tracks(thin_map_below=0)  # 0: never thin
+    local_map, ids, T_wc, _ = _map_with_unmapped_tracks(thin_map_below=0)  # 0: never thin
     assert not local_map.thin
     local_map.triangulate_new(T_wc)
     assert not local_map.tracks.has_point(ids).any()
 
 
 def test_a_thin_map_maps_the_same_tracks_at_their_true_depth():
-    local_map, ids, T_wc = _map_with_unmapped_tracks()  # the default, 400, is above the 300 tracks here
+    local_map, ids, T_wc, _ = _map_with_unmapped_tracks()  # the default, 400, is above the 300 tracks here
     assert local_map.thin
     local_map.triangulate_new(T_wc)
     mapped = local_map.tracks.has_point(ids)
@@ -56,8 +54,8 @@ def test_a_thin_map_maps_the_same_tracks_at_their_true_depth():
 
 
 def test_the_map_stops_being_thin_once_it_holds_enough_points():
-    local_map, ids, T_wc = _map_with_unmapped_tracks(
-        thin_map_below=len(_map_with_unmapped_tracks(thin_map_below=0)[1]) // 2)
+    local_map, ids, T_wc, _ = _map_with_unmapped_tracks()
+    local_map.config.thin_map_below = len(ids) // 2  # thin until half the tracks are mapped
     assert local_map.thin
     local_map.triangulate_new(T_wc)
     assert not local_map.thin
