@@ -52,6 +52,9 @@ init_rotation_ratio: 0.01   # no two-view start where a pure rotation explains t
 reacquire_below: 200        # monocular: below this many tracked map points, re-find map points whose tracks died (0 = off;
                             # a person close in front empties the map and forced re-initialisations, which reset the
                             # scale: tuning seeds 10-13 walking 3.35 -> 1.02 cm mean, handheld walking 2.19 -> 1.50)
+reacquire_when_thin: true   # ... and also while the map is thin (below thin_map_below): people crossing the walking
+                            # scene thin its map, and the thin-map rule's new points had kept it above 200, so the
+                            # hidden points were never revived (results/turning_paths.md)
 triangulate_every_frame: false  # monocular: triangulate new points every frame, not only at keyframes
 thin_map_below: 400         # monocular: while fewer map points than this are tracked (0 = never), triangulate at
                             # every frame and accept ... A fast turn sweeps the map out of view (TUM walk_rpy: ~1,050
@@ -62,6 +65,8 @@ thin_map_below: 400         # monocular: while fewer map points than this are tr
                             # static, balloon level; COST: walking 1.05 -> 1.50 (every seed worse)
 thin_map_min_deg: 0.5       # ... rays meeting at this angle (degrees) instead of triangulation_min_deg (both changes
                             # made everywhere instead cost 20-86 % on four of the five plain scenes)
+thin_map_mask_margin_px: 8  # ... except for tracks within this many px of the grown dynamic mask, which keep 1 deg: a
+                            # mover's parallax passes the smaller angle before the wall's does (results/turning_paths.md)
 render_fill_below: 0.0      # Gaussian-map render fills the map depth when points cover less of the view (0 = never:
                             # measured no more accurate than the point fill, at 28 % of the tracking FPS) ...
 render_fill_tolerance: 0.05 # ... scaled to the points, and only when it agrees with them (MAD of log depth ratio)

@@ -80,10 +80,12 @@ class LocalMapConfig:
     triangulation_min_deg: smallest triangulation angle of a new monocular point; triangulate_every_frame: also
     triangulate unmapped tracks at every frame, not only at keyframes; reacquire_below: monocular, when fewer map
     points than this are tracked, points whose tracks died (an occluder passed) are looked for again (0 = off);
+    reacquire_when_thin: look for them also while the map is thin (`thin_map_below`; `LocalMap.refill`);
     thin_map_below, thin_map_min_deg: monocular, while fewer map points than thin_map_below are tracked (0 = never),
     unmapped tracks are triangulated at every frame with thin_map_min_deg as their smallest angle (a fast turn
     sweeps the map out of view faster than keyframe-time triangulation at triangulation_min_deg refills it;
-    `LocalMap.thin`)."""
+    `LocalMap.thin`); thin_map_mask_margin_px: tracks within this many processing px of the grown dynamic mask keep
+    triangulation_min_deg while the map is thin (a mover's parallax passes the smaller angle first)."""
 
     keyframe_every: int = 10
     min_map_points: int = 80
@@ -98,8 +100,10 @@ class LocalMapConfig:
     triangulation_min_deg: float = 1.0
     triangulate_every_frame: bool = False
     reacquire_below: int = 200
+    reacquire_when_thin: bool = True
     thin_map_below: int = 400
     thin_map_min_deg: float = 0.5
+    thin_map_mask_margin_px: int = 8
 
 
 @dataclass
@@ -161,6 +165,8 @@ class TrackerConfig:
 
     def validate(self) -> None:
         fe, lm = self.front_end, self.local_map
+        if lm.thin_map_mask_margin_px < 0:
+            raise ConfigError(f"tracking.thin_map_mask_margin_px={lm.thin_map_mask_margin_px} must be >= 0 (pixels)")
         if lm.thin_map_below < 0 or not lm.thin_map_min_deg > 0:
             raise ConfigError(f"tracking.thin_map_below={lm.thin_map_below} must be >= 0 (0 = off) and "
                               f"tracking.thin_map_min_deg={lm.thin_map_min_deg} > 0 (degrees)")

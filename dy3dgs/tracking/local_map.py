@@ -9,6 +9,9 @@ sensor depth at birth. Ground truth is never read here.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
+import cv2
 import numpy as np
 
 from dy3dgs.geometry import invert
@@ -214,11 +217,47 @@ class LocalMap:
         with the wrong poses the new tracks never passed the triangulation tests (results/turning_paths.md)."""
         return self.config.thin_map_below > 0 and self.mapped_count() < self.config.thin_map_below
 
-    def triangulate_new(self, T_wc: np.ndarray) -> None:
+    def refill(self, T_wc: np.ndarray, gray_now: np.ndarray | None,
+               forbidden: Callable[[], np.ndarray | None]) -> None:
+        """Between keyframes, at a tracked frame's pose T_wc (monocular): while the map is `thin`, triangulate new
+        points at the thin-map angle (`triangulate_new`; at every frame with `triangulate_every_frame`), and look
+        again for the map points whose tracks died (`reacquire_points`) below `reacquire_below` tracked points or,
+        with `reacquire_when_thin`, while the map is thin. `forbidden()` gives the HxW bool pixels of movers (the
+        grown dynamic mask, or None); it is only called while the map is thin or points are looked for.
+
+        Why reacquire while thin: people crossing the generator's walking scene thin its map below 400 points
+        without any turn. The new points kept it above the 200 where reacquisition starts, so the hidden points of
+        older keyframes were never revived: seed 10 held 367 map points after keyframe 136 where it held 803 with
+        the rule off, and ATE went 1.05 -> 1.94 cm (results/turning_paths.md)."""
+        thin = self.thin  # judged before either adds points: the two refill the same thin map
+        reacquire = self.config.reacquire_below > 0 and (self.mapped_count() < self.config.reacquire_below
+                                                         or (self.config.reacquire_when_thin and thin))
+        movers = forbidden() if thin or reacquire else None
+        if self.config.triangulate_every_frame or thin:
+            self.triangulate_new(T_wc, thin, self._near(movers, self.config.thin_map_mask_margin_px) if thin else None)
+        if reacquire:
+            self.reacquire_points(T_wc, gray_now, movers)
+
+    @staticmethod
+    def _near(mask: np.ndarray | None, margin_px: int) -> np.ndarray | None:
+        """The HxW bool `mask` grown by `margin_px` pixels (a square), or None without a mask."""
+        if mask is None or margin_px <= 0:
+            return mask
+        side = 2 * margin_px + 1
+        return cv2.dilate(mask.astype(np.uint8), np.ones((side, side), np.uint8)) > 0
+
+    def triangulate_new(self, T_wc: np.ndarray, thin: bool | None = None,
+                        near_movers: np.ndarray | None = None) -> None:
         """Triangulate unmapped tracks between their birth keyframe (the longest baseline they have) and the current
         pose T_wc; kept where both views see the point in front, reproject within 1.5 px and the rays meet at more
-        than `triangulation_min_deg` (`thin_map_min_deg` while the map is `thin`)."""
-        min_deg = self.config.thin_map_min_deg if self.thin else self.config.triangulation_min_deg
+        than `triangulation_min_deg` (`thin_map_min_deg` while the map is thin: `thin`, or `self.thin` if None).
+
+        near_movers: HxW bool; tracks on it keep `triangulation_min_deg` even while the map is thin. Why: a mover
+        gives its tracks a parallax that a still camera does not give the wall, so the smaller angle admits the
+        mover first: on the static camera + person scene (seed 12) 10-12 % of the points the rule mapped lay on the
+        person (results/turning_paths.md)."""
+        thin = self.thin if thin is None else thin
+        min_deg = self.config.thin_map_min_deg if thin else self.config.triangulation_min_deg
         tracks = self.tracks
         ids_now, uv_now = tracks.ids, tracks.positions
         unmapped = ~tracks.has_point(ids_now)
@@ -241,6 +280,11 @@ class LocalMap:
                 err = np.maximum(err, np.linalg.norm(proj - uv, axis=1))
             angle = parallax_deg(Xa, T_b @ invert(T_a))
             good = (Xa[:, 2] > 0) & (Xb[:, 2] > 0) & (err < 1.5) & (angle > min_deg)
+            if near_movers is not None and min_deg < self.config.triangulation_min_deg:
+                h, w = near_movers.shape
+                beside = near_movers[np.clip(np.rint(uv_c[:, 1]).astype(int), 0, h - 1),
+                                     np.clip(np.rint(uv_c[:, 0]).astype(int), 0, w - 1)]
+                good &= ~beside | (angle > self.config.triangulation_min_deg)
             tracks.xyz[ids[good]] = Xw[good]
 
     def point_depth(self, T_wc: np.ndarray, intrinsics: Intrinsics, splat_px: int) -> np.ndarray | None:

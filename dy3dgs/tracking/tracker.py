@@ -337,13 +337,10 @@ class Tracker:
         self.tracks.advance(flow, unsafe, predicted)
         if not lost:
             self.map.drop_track_outliers(T_wc)
-            if self._map_only and (self.config.local_map.triangulate_every_frame or self.map.thin):
-                self.map.triangulate_new(T_wc)
+        if not lost and self._map_only:
+            self.map.refill(T_wc, self._gray_now, lambda: self._dilate(unsafe, self.fe.pose_mask_dilate_px))
         anchor = self.map.latest_keyframe
         n_mapped = self.map.mapped_count()
-        if not lost and self._map_only and n_mapped < self.config.local_map.reacquire_below:
-            self.map.reacquire_points(T_wc, self._gray_now, self._dilate(unsafe, self.fe.pose_mask_dilate_px))
-            n_mapped = self.map.mapped_count()
         is_kf = False
         map_lost = self._map_only and n_mapped < self.config.local_map.min_map_points // 4
         if self._consecutive_lost >= self.config.initialisation.reinit_after or map_lost:
