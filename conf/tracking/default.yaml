@@ -65,8 +65,9 @@ thin_map_below: 400         # monocular: while fewer map points than this are tr
                             # static, balloon level; COST: walking 1.05 -> 1.50 (every seed worse)
 thin_map_min_deg: 0.5       # ... rays meeting at this angle (degrees) instead of triangulation_min_deg (both changes
                             # made everywhere instead cost 20-86 % on four of the five plain scenes)
-thin_map_mask_margin_px: 8  # ... except for tracks within this many px of the grown dynamic mask, which keep 1 deg: a
-                            # mover's parallax passes the smaller angle before the wall's does (results/turning_paths.md)
+thin_map_mask_margin_px: 8  # ... except tracks within this many px of the grown dynamic mask, which keep 1 deg: a mover's
+                            # parallax passes the smaller angle before the wall's (null: no exception; 0: the mask's
+                            # rim only; results/turning_paths.md)
 render_fill_below: 0.0      # Gaussian-map render fills the map depth when points cover less of the view (0 = never:
                             # measured no more accurate than the point fill, at 28 % of the tracking FPS) ...
 render_fill_tolerance: 0.05 # ... scaled to the points, and only when it agrees with them (MAD of log depth ratio)

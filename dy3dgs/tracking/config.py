@@ -85,7 +85,7 @@ class LocalMapConfig:
     unmapped tracks are triangulated at every frame with thin_map_min_deg as their smallest angle (a fast turn
     sweeps the map out of view faster than keyframe-time triangulation at triangulation_min_deg refills it;
     `LocalMap.thin`); thin_map_mask_margin_px: tracks within this many processing px of the grown dynamic mask keep
-    triangulation_min_deg while the map is thin (a mover's parallax passes the smaller angle first)."""
+    triangulation_min_deg while the map is thin (a mover's parallax passes the smaller angle first; null: no such test)."""
 
     keyframe_every: int = 10
     min_map_points: int = 80
@@ -103,7 +103,7 @@ class LocalMapConfig:
     reacquire_when_thin: bool = True
     thin_map_below: int = 400
     thin_map_min_deg: float = 0.5
-    thin_map_mask_margin_px: int = 8
+    thin_map_mask_margin_px: int | None = 8
 
 
 @dataclass
@@ -165,7 +165,7 @@ class TrackerConfig:
 
     def validate(self) -> None:
         fe, lm = self.front_end, self.local_map
-        if lm.thin_map_mask_margin_px < 0:
+        if lm.thin_map_mask_margin_px is not None and lm.thin_map_mask_margin_px < 0:
             raise ConfigError(f"tracking.thin_map_mask_margin_px={lm.thin_map_mask_margin_px} must be >= 0 (pixels)")
         if lm.thin_map_below < 0 or not lm.thin_map_min_deg > 0:
             raise ConfigError(f"tracking.thin_map_below={lm.thin_map_below} must be >= 0 (0 = off) and "

@@ -230,17 +230,17 @@ class LocalMap:
         older keyframes were never revived: seed 10 held 367 map points after keyframe 136 where it held 803 with
         the rule off, and ATE went 1.05 -> 1.94 cm (results/turning_paths.md)."""
         thin = self.thin  # judged before either adds points: the two refill the same thin map
-        reacquire = self.config.reacquire_below > 0 and (self.mapped_count() < self.config.reacquire_below
-                                                         or (self.config.reacquire_when_thin and thin))
-        movers = forbidden() if thin or reacquire else None
+        movers = forbidden() if thin else None
         if self.config.triangulate_every_frame or thin:
-            self.triangulate_new(T_wc, thin, self._near(movers, self.config.thin_map_mask_margin_px) if thin else None)
-        if reacquire:
-            self.reacquire_points(T_wc, gray_now, movers)
+            margin = self.config.thin_map_mask_margin_px
+            self.triangulate_new(T_wc, thin, self._near(movers, margin) if thin and margin is not None else None)
+        if self.config.reacquire_below > 0 and (self.mapped_count() < self.config.reacquire_below
+                                                or (self.config.reacquire_when_thin and thin)):
+            self.reacquire_points(T_wc, gray_now, movers if thin else forbidden())
 
     @staticmethod
     def _near(mask: np.ndarray | None, margin_px: int) -> np.ndarray | None:
-        """The HxW bool `mask` grown by `margin_px` pixels (a square), or None without a mask."""
+        """The HxW bool `mask` grown by `margin_px` pixels (a square; 0: the mask itself), or None without one."""
         if mask is None or margin_px <= 0:
             return mask
         side = 2 * margin_px + 1
