@@ -100,9 +100,11 @@ def clean_mask(mask: np.ndarray, open_px: int, close_px: int, min_area_px: int) 
     if close_px > 0:
         m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px)))
     if min_area_px > 0 and m.any():
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
-        keep = np.zeros(count, dtype=bool)
-        keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_area_px
+        # labels alone, areas by counting them: OpenCV's WithStats variant also measures bounding boxes and
+        # centroids, which cost 4x the labelling (0.5 ms a call at 320x240) and are not used here
+        count, labels = cv2.connectedComponents(m, connectivity=8)
+        keep = np.bincount(labels.ravel(), minlength=count) >= min_area_px
+        keep[0] = False
         return kernels.lookup(labels, keep)
     return m.astype(bool)
 
