@@ -148,11 +148,15 @@ class TrackSet:
         return self.ids[has], self.positions[has], self.xyz[self.ids[has]]
 
     def world_points(self) -> np.ndarray:
-        """(m, 3) every triangulated point still referenced by an active track or a kept keyframe."""
-        ids = [self.ids] + [obs[0] for obs in self.observations.values()]
-        ids = np.unique(np.concatenate(ids)) if ids else np.zeros(0, dtype=np.int64)
-        ids = ids[self.has_point(ids)]
-        return self.xyz[ids]
+        """(m, 3) every triangulated point still referenced by an active track or a kept keyframe, in increasing
+        id order."""
+        # a flag per id instead of np.unique over the concatenated ids (a hash and a sort, every frame): the
+        # flagged rows come out in the same increasing order
+        referenced = np.zeros(len(self.xyz), dtype=bool)
+        referenced[self.ids] = True
+        for ids, _ in self.observations.values():
+            referenced[ids] = True
+        return self.xyz[referenced & np.isfinite(self.xyz[:, 0])]
 
 
 def render_point_depth(points_w: np.ndarray, T_wc: np.ndarray, K: np.ndarray, height: int, width: int,
