@@ -278,10 +278,13 @@ class Tracker:
         inside = ((predicted[:, 0] >= 0) & (predicted[:, 0] <= self.proc.width - 1) & (predicted[:, 1] >= 0)
                   & (predicted[:, 1] <= self.proc.height - 1))
         usable = mapped & inside
-        if prev.unsafe is not None:
-            usable &= ~self.tracks.on_mask(self._dilate(prev.unsafe, self.fe.pose_mask_dilate_px))
+        # frame t-1's unsafe pixels, grown: what the ego guess avoids, and (with this frame's) where new tracks
+        # may not start at a keyframe
+        prev_grown = None if prev.unsafe is None else self._dilate(prev.unsafe, self.fe.pose_mask_dilate_px)
+        if prev_grown is not None:
+            usable &= ~self.tracks.on_mask(prev_grown)
         frame_dt = self._frame_dt
-        guess = self._ego_guess(flow, prev.depth, prior, prev.unsafe, cam0[usable],
+        guess = self._ego_guess(flow, prev.depth, prior, prev_grown, cam0[usable],
                                 self._global_shutter(predicted[usable], prior, frame_dt))
         depth1 = None
         if not self._map_only:
@@ -334,11 +337,12 @@ class Tracker:
                                         + [float(np.linalg.norm(so3_log(T_c1_c0[:3, :3])))])[-10:]
         T_wc = prev.T_wc @ invert(T_c1_c0)
         dynamic, unsafe = mask_result.mask, mask_result.unsafe_for_pose
+        grown_unsafe = grown  # `unsafe` grown: the last round's dilation of the same mask
         self.tracks.advance(flow, unsafe, predicted)
         if not lost:
             self.map.drop_track_outliers(T_wc)
         if not lost and self._map_only:
-            self.map.refill(T_wc, self._gray_now, lambda: self._dilate(unsafe, self.fe.pose_mask_dilate_px))
+            self.map.refill(T_wc, self._gray_now, lambda: grown_unsafe)
         anchor = self.map.latest_keyframe
         n_mapped = self.map.mapped_count()
         is_kf = False
@@ -350,13 +354,13 @@ class Tracker:
             if self.policy.is_keyframe(frame.index, anchor, n_mapped) and not lost:
                 t0 = time.perf_counter()
                 # new tracks avoid this frame's and the previous frame's dynamic regions, grown: a mover the
-                # mask lost for a frame must not seed the map
-                forbidden = unsafe if prev.unsafe is None else (unsafe | prev.unsafe)
+                # mask lost for a frame must not seed the map (a dilation of a union is the union of the
+                # dilations, so the two grown masks are reused)
+                forbidden = grown_unsafe if prev_grown is None else (grown_unsafe | prev_grown)
                 if not checked:
                     self.map.drop_slipped_tracks(self._gray_now)
                 T_wc = self.map.keyframe_update(frame.index, frame.timestamp, T_wc, self._gray(small.rgb),
-                                                self._gray_now, depth1,
-                                                self._dilate(forbidden, self.fe.pose_mask_dilate_px),
+                                                self._gray_now, depth1, forbidden,
                                                 self.fe.cell_px, bending=None if lost else bending)
                 timings["ba"] = (time.perf_counter() - t0) * 1e3
                 is_kf = True
@@ -375,14 +379,18 @@ class Tracker:
 
     # ----- the pose solve's pieces ---------------------------------------------------------------------------
     def _ego_guess(self, flow: np.ndarray, depth0: np.ndarray, prior: np.ndarray,
-                   prev_dynamic: np.ndarray | None, map_points: np.ndarray, map_pixels: np.ndarray) -> np.ndarray:
+                   prev_grown: np.ndarray | None, map_points: np.ndarray, map_pixels: np.ndarray) -> np.ndarray:
         """The relative pose the masks judge motion against (see module docstring, step 2).
 
         First choice: PnP-RANSAC on the map tracks away from the previous frame's dynamic regions - their motion
         has accumulated since their keyframe, so a slow mover that slipped into the map stands out by several
         pixels where frame-to-frame it would hide in the noise. Else an unmasked PnP-RANSAC on the dense flow. Either
         way the RANSAC motion, the constant-velocity prior and a still camera compete on how tightly they explain
-        the correspondences at a quarter of `ego_ransac_px` (`pose_base.tightest_explanation`)."""
+        the correspondences at a quarter of `ego_ransac_px` (`pose_base.tightest_explanation`).
+
+        prev_grown: HxW bool, the previous frame's unsafe pixels already grown by `pose_mask_dilate_px` (the
+        flow's correspondences avoid them), or None; map_points, map_pixels: (n, 3) camera-0 points and (n, 2)
+        processing-pixel positions of the usable map tracks."""
         fe = self.fe
         if fe.ego_guess == "constant_velocity":
             return prior
@@ -401,8 +409,8 @@ class Tracker:
                                             tight_px)
                 return self._tight_refit(best, map_points, map_pixels, tight_px)
         usable = np.ones(depth0.shape, bool)
-        if prev_dynamic is not None:
-            usable &= ~self._dilate(prev_dynamic, fe.pose_mask_dilate_px)
+        if prev_grown is not None:
+            usable &= ~prev_grown
         points, pixels = flow_correspondences(flow, depth0, usable, self.K, 8, 500, self._rng)
         if len(points) < 30:
             return prior
@@ -615,16 +623,21 @@ class Tracker:
 
     @staticmethod
     def _dilate(mask: np.ndarray, px: int) -> np.ndarray:
+        """HxW bool mask grown by a (2 px + 1)-wide disc; the mask itself when px <= 0 or it is empty."""
         if px <= 0 or not mask.any():
             return mask
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * px + 1, 2 * px + 1))
-        return cv2.dilate(mask.astype(np.uint8), kernel).astype(bool)
+        # a bool array read as uint8 is 0/1 and dilating 0/1 gives 0/1: views instead of two converting copies
+        return cv2.dilate(mask.astype(bool, copy=False).view(np.uint8), kernel).view(bool)
 
     def _upsample_mask(self, mask: np.ndarray, frame: Frame) -> np.ndarray:
+        """HxW bool mask (processing resolution) -> the frame's resolution (nearest neighbour)."""
         h, w = frame.shape
         if mask.shape == (h, w):
             return mask
-        return cv2.resize(mask.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
+        # 0/1 stays 0/1 under nearest-neighbour resizing: views instead of two converting copies
+        return cv2.resize(mask.astype(bool, copy=False).view(np.uint8), (w, h),
+                          interpolation=cv2.INTER_NEAREST).view(bool)
 
     def _result(self, frame: Frame, T_wc: np.ndarray, mask: np.ndarray, depth: np.ndarray | None,
                 is_kf: bool, lost: bool, t_start: float, timings: dict,
