@@ -100,7 +100,7 @@ class LocalMap:
         (`drop_slipped_tracks` runs it before a keyframe)."""
         if not self.refinement.enabled or gray_now is None or not len(chained):
             return chained
-        reference = self._reference_positions(len(chained))
+        reference = self._reference_positions()
         if reference is None:
             return chained
         ref, reference_uv = reference
@@ -115,7 +115,7 @@ class LocalMap:
         latest keyframe (the check `refined_positions(backward=False)` left out)."""
         if not self.refinement.enabled or gray_now is None or not len(self.tracks):
             return
-        reference = self._reference_positions(len(self.tracks))
+        reference = self._reference_positions()
         if reference is None:
             return
         ref, reference_uv = reference
@@ -124,17 +124,19 @@ class LocalMap:
                                 self.refinement)
         self.tracks.drop(~failed)
 
-    def _reference_positions(self, n: int) -> tuple[int, np.ndarray] | None:
-        """(latest keyframe with an image, (n, 2) where it saw each active track, NaN where it did not), or None."""
+    def _reference_positions(self) -> tuple[int, np.ndarray] | None:
+        """(latest keyframe with an image, (n, 2) where it saw each of the n active tracks, NaN where it did not), or
+        None."""
         refs = [k for k in self.tracks.observations if k in self.kf_gray]
         if not refs:
             return None
         ref = max(refs)
         ids_ref, uv_ref = self.tracks.observations[ref]
-        reference_uv = np.full((n, 2), np.nan)
-        _, i_now, i_ref = np.intersect1d(self.tracks.ids, ids_ref, return_indices=True)
-        reference_uv[i_now] = uv_ref[i_ref]
-        return ref, reference_uv
+        # a table indexed by track id (ids are unique within each array, and below the TrackSet's capacity) in
+        # place of np.intersect1d's two sorts every frame: the same position for every id both arrays hold
+        seen_at = np.full((len(self.tracks.xyz), 2), np.nan)
+        seen_at[ids_ref] = uv_ref
+        return ref, seen_at[self.tracks.ids]
 
     def reacquire_points(self, T_wc: np.ndarray, gray_now: np.ndarray | None, forbidden: np.ndarray | None) -> int:
         """Find map points whose tracks died (an occluding person, a slip) again: each point of the kept keyframes'
