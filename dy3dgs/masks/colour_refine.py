@@ -54,7 +54,7 @@ def refine_by_colour(mask: np.ndarray, rgb: np.ndarray, band_px: int, iterations
     left, right = max(cols[0] - reach, 0), min(cols[-1] + reach + 1, mask.shape[1])
     crop = (slice(top, bottom), slice(left, right))
     codes = colour_codes(rgb[crop], bins)
-    refined = mask[crop]
+    refined = np.ascontiguousarray(mask[crop])  # OpenCV then sees the crop alone, as a copy of its own
     for _ in range(iterations):
         refined = _refine_once(refined, codes, band_px, bins ** 3)
     out = mask.copy()
@@ -63,13 +63,16 @@ def refine_by_colour(mask: np.ndarray, rgb: np.ndarray, band_px: int, iterations
 
 
 def _refine_once(mask: np.ndarray, codes: np.ndarray, band_px: int, n_colours: int) -> np.ndarray:
-    m8 = mask.astype(np.uint8)
-    inner = cv2.erode(m8, _disc(band_px)).astype(bool)
-    outer = cv2.dilate(m8, _disc(band_px)).astype(bool)
+    """One re-labelling of the HxW bool `mask`'s band by the HxW int32 colour `codes` (module docstring)."""
+    # bool masks pass to OpenCV as uint8 views and come back as bool views: 0/1 stays 0/1 under erosion,
+    # dilation and opening, so no converting copies are needed
+    m8 = mask.view(np.uint8)
+    inner = cv2.erode(m8, _disc(band_px)).view(bool)
+    outer = cv2.dilate(m8, _disc(band_px)).view(bool)
     # the background sample: a square ring 2 bands wide around the band (a square kernel dilates in O(1) per pixel)
-    ring = cv2.dilate(outer.astype(np.uint8), np.ones((4 * band_px + 1, 4 * band_px + 1), np.uint8)).astype(bool) & ~outer
-    mover = inner if inner.sum() >= MIN_SAMPLE_PX else mask
-    if mover.sum() < MIN_SAMPLE_PX or ring.sum() < MIN_SAMPLE_PX:
+    ring = cv2.dilate(outer.view(np.uint8), np.ones((4 * band_px + 1, 4 * band_px + 1), np.uint8)).view(bool) & ~outer
+    mover = inner if np.count_nonzero(inner) >= MIN_SAMPLE_PX else mask
+    if np.count_nonzero(mover) < MIN_SAMPLE_PX or np.count_nonzero(ring) < MIN_SAMPLE_PX:
         return mask
     p_mover = np.bincount(codes[mover], minlength=n_colours) + 0.5
     p_background = np.bincount(codes[ring], minlength=n_colours) + 0.5
@@ -78,4 +81,4 @@ def _refine_once(mask: np.ndarray, codes: np.ndarray, band_px: int, n_colours: i
     refined = mask.copy()
     refined[band] = likelier[codes[band]]
     # an opening drops the single stray pixels of a mover's colour the band leaves in the background
-    return cv2.morphologyEx(refined.astype(np.uint8), cv2.MORPH_OPEN, _disc(1)).astype(bool)
+    return cv2.morphologyEx(refined.view(np.uint8), cv2.MORPH_OPEN, _disc(1)).view(bool)
