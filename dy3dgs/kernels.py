@@ -287,6 +287,53 @@ def point_depth_image(points_w: np.ndarray, R: np.ndarray, t: np.ndarray, fx: fl
     return depth
 
 
+@njit(**_JIT)
+def colour_codes(rgb: np.ndarray, bits: int) -> np.ndarray:
+    """HxWx3 uint8 RGB -> HxW int32 index of each pixel's colour in a (2^bits)^3 histogram: the top `bits` bits of
+    red, green and blue side by side (`masks.colour_refine.colour_codes`)."""
+    h, w = rgb.shape[0], rgb.shape[1]
+    shift = 8 - bits
+    out = np.empty((h, w), dtype=np.int32)
+    for i in range(h):
+        for j in range(w):
+            r = np.int32(rgb[i, j, 0] >> shift)
+            g = np.int32(rgb[i, j, 1] >> shift)
+            b = np.int32(rgb[i, j, 2] >> shift)
+            out[i, j] = (r << (2 * bits)) | (g << bits) | b
+    return out
+
+
+@njit(**_JIT)
+def masked_histograms(codes: np.ndarray, first: np.ndarray, second: np.ndarray,
+                      n_codes: int) -> tuple[np.ndarray, np.ndarray]:
+    """HxW int32 codes in [0, n_codes), two HxW bool selections -> ((n_codes,) int64 counts of the codes under
+    `first`, the same under `second`): np.bincount(codes[first], minlength=n_codes) and its twin, in one pass."""
+    h, w = codes.shape
+    counts_first = np.zeros(n_codes, dtype=np.int64)
+    counts_second = np.zeros(n_codes, dtype=np.int64)
+    for i in range(h):
+        for j in range(w):
+            if first[i, j]:
+                counts_first[codes[i, j]] += 1
+            if second[i, j]:
+                counts_second[codes[i, j]] += 1
+    return counts_first, counts_second
+
+
+@njit(**_JIT)
+def relabel_band(mask: np.ndarray, inner: np.ndarray, outer: np.ndarray, codes: np.ndarray,
+                 table: np.ndarray) -> np.ndarray:
+    """HxW bool mask with the pixels of `outer` and not `inner` (HxW bool) set to table[codes] ((n,) bool table,
+    HxW int32 codes), the others unchanged -> a new HxW bool array."""
+    h, w = mask.shape
+    out = mask.copy()
+    for i in range(h):
+        for j in range(w):
+            if outer[i, j] and not inner[i, j]:
+                out[i, j] = table[codes[i, j]]
+    return out
+
+
 def warm_up() -> None:
     """Compile (first time on this machine) or load from the cache every kernel for the array types the tracker
     passes, so that no compile happens inside a timed frame."""
@@ -305,3 +352,8 @@ def warm_up() -> None:
     silhouette(np.zeros((2, 2), dtype=np.float32), np.array([0, 1], dtype=np.int32))
     splat_max(depth, flow)
     point_depth_image(np.ones((1, 3)), np.eye(3), np.zeros(3), 1.0, 1.0, 0.0, 0.0, 2, 3, 1)
+    rgb = np.zeros((2, 4, 3), dtype=np.uint8)
+    colour_codes(rgb[:, 1:], 3)  # a crop of a frame, as the colour refinement passes it
+    codes = colour_codes(rgb, 3)
+    masked_histograms(codes, valid, valid, 512)
+    relabel_band(valid, valid, valid, codes, np.zeros(512, dtype=np.bool_))

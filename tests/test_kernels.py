@@ -155,6 +155,25 @@ def _silhouette_numpy(dist, labels):
     return float(s.mean())
 
 
+def test_colour_kernels_are_the_numpy_expressions(rng):
+    rgb = rng.integers(0, 256, size=(H, W, 3)).astype(np.uint8)
+    for bits in (1, 3, 8):
+        for image in (rgb, rgb[5:, 7:]):  # a whole frame and a crop of one (not contiguous)
+            r, g, b = ((image[..., c] >> (8 - bits)).astype(np.int32) for c in range(3))
+            assert np.array_equal(kernels.colour_codes(image, bits), (r << (2 * bits)) | (g << bits) | b)
+    codes = kernels.colour_codes(rgb, 3)
+    first, second = rng.uniform(size=(H, W)) < 0.3, rng.uniform(size=(H, W)) < 0.6
+    counts_first, counts_second = kernels.masked_histograms(codes, first, second, 512)
+    assert np.array_equal(counts_first, np.bincount(codes[first], minlength=512))
+    assert np.array_equal(counts_second, np.bincount(codes[second], minlength=512))
+    mask, inner, outer = (rng.uniform(size=(H, W)) < p for p in (0.5, 0.2, 0.7))
+    table = rng.uniform(size=512) < 0.5
+    expected = mask.copy()
+    band = outer & ~inner
+    expected[band] = table[codes[band]]
+    assert np.array_equal(kernels.relabel_band(mask, inner, outer, codes, table), expected)
+
+
 def test_silhouette_matches_its_definition(rng):
     features = np.r_[rng.normal(size=(60, 3)), rng.normal(size=(40, 3)) + 8.0].astype(np.float32)
     dist = np.sqrt(((features[:, None] - features[None]) ** 2).sum(-1)).astype(np.float32)

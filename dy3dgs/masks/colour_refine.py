@@ -24,6 +24,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from dy3dgs import kernels
+
 MIN_SAMPLE_PX = 30  # fewer pixels make no histogram worth trusting: the mask is left as it is
 
 
@@ -32,10 +34,9 @@ def _disc(radius: int) -> np.ndarray:
 
 
 def colour_codes(rgb: np.ndarray, bins: int) -> np.ndarray:
-    """HxWx3 uint8 -> HxW int32 index of each pixel's colour in a bins^3 RGB histogram (bins a power of 2)."""
-    bits = int(np.log2(bins))
-    r, g, b = ((rgb[..., c] >> (8 - bits)).astype(np.int32) for c in range(3))
-    return (r << (2 * bits)) | (g << bits) | b
+    """HxWx3 uint8 -> HxW int32 index of each pixel's colour in a bins^3 RGB histogram (bins a power of 2): the
+    top log2(bins) bits of red, green and blue (one compiled pass, `kernels.colour_codes`)."""
+    return kernels.colour_codes(np.asarray(rgb, dtype=np.uint8), int(np.log2(bins)))
 
 
 def refine_by_colour(mask: np.ndarray, rgb: np.ndarray, band_px: int, iterations: int = 1,
@@ -74,11 +75,12 @@ def _refine_once(mask: np.ndarray, codes: np.ndarray, band_px: int, n_colours: i
     mover = inner if np.count_nonzero(inner) >= MIN_SAMPLE_PX else mask
     if np.count_nonzero(mover) < MIN_SAMPLE_PX or np.count_nonzero(ring) < MIN_SAMPLE_PX:
         return mask
-    p_mover = np.bincount(codes[mover], minlength=n_colours) + 0.5
-    p_background = np.bincount(codes[ring], minlength=n_colours) + 0.5
+    # both histograms in one compiled pass (np.bincount over codes[mover] and codes[ring]: the same counts)
+    mover_counts, ring_counts = kernels.masked_histograms(codes, mover, ring, n_colours)
+    p_mover = mover_counts + 0.5
+    p_background = ring_counts + 0.5
     likelier = (p_mover / p_mover.sum()) > (p_background / p_background.sum())
-    band = outer & ~inner
-    refined = mask.copy()
-    refined[band] = likelier[codes[band]]
+    # the band (outer, not inner) takes the likelier class of its colour
+    refined = kernels.relabel_band(mask, inner, outer, codes, likelier)
     # an opening drops the single stray pixels of a mover's colour the band leaves in the background
     return cv2.morphologyEx(refined.view(np.uint8), cv2.MORPH_OPEN, _disc(1)).view(bool)
