@@ -145,9 +145,7 @@ def kmeans(features: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, np.
 
 def fill_holes(mask: np.ndarray) -> np.ndarray:
     """HxW bool -> the same with enclosed holes filled (flood fill of the background from the border)."""
-    m = mask.astype(np.uint8)
-    padded = np.pad(m, 1)
-    flood = padded.copy()
+    flood = np.pad(mask.astype(np.uint8), 1)  # a new array: the flood fill may write into it
     cv2.floodFill(flood, None, (0, 0), 1)
     holes = flood[1:-1, 1:-1] == 0
     return mask | holes

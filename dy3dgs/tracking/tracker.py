@@ -180,11 +180,12 @@ class Tracker:
         t0 = time.perf_counter()
         flow = self.flow(prev.rgb, rgb)
         timings["flow"] = (time.perf_counter() - t0) * 1e3
-        if not self._usable_depth(prev.depth) and self.initialiser.active:
+        prev_depth_usable = self._usable_depth(prev.depth)
+        if not prev_depth_usable and self.initialiser.active:
             # a monocular (re)initialisation is under way: the old map (and a Gaussian map seeded from it) has no
             # say until two views have fixed the new one, or every frame would restart the initialisation
             return self._initialising_frame(frame, small, flow, t_start, timings)
-        if not self._usable_depth(prev.depth):
+        if not prev_depth_usable:
             # no depth for frame t-1 (monocular start, or a sensor dropout): fall back to the map's points
             fallback = self._map_depth(prev.T_wc, self.proc)
             if self._usable_depth(fallback):
@@ -199,7 +200,8 @@ class Tracker:
     # ----- frames ------------------------------------------------------------------------------------------
     @staticmethod
     def _usable_depth(depth: np.ndarray | None) -> bool:
-        return depth is not None and int((depth > 0).sum()) >= 50
+        """Whether an HxW depth (metres, 0 = unknown) knows at least 50 pixels."""
+        return depth is not None and np.count_nonzero(depth > 0) >= 50
 
     def _first_frame(self, frame: Frame, small: Frame, t_start: float, timings: dict) -> TrackResult:
         T_wc = np.eye(4)
@@ -560,7 +562,7 @@ class Tracker:
         agrees with the points (a render costs far more than a splat, and an unconverged map's depth is off by
         tens of percent). None before the map has enough points. (`_frame_depth` fills the holes near points.)"""
         depth = self.map.point_depth(T_wc, intrinsics, self.fe.splat_px)
-        coverage = float((depth > 0).mean()) if depth is not None else 0.0
+        coverage = np.count_nonzero(depth > 0) / depth.size if depth is not None else 0.0
         if self._render_depth is not None and depth is not None and coverage < self.fe.render_fill_below:
             render = self._render_depth(T_wc, intrinsics)
             if render is not None:
