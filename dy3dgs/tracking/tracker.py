@@ -140,6 +140,10 @@ class Tracker:
         # the compiled loops, loaded (or compiled, once per machine) before the first timed frame
         kernels.warm_up()
         normal_equations.warm_up()
+        if self._estimates_bending:
+            # the step rotations (so3_log) go through scipy's Rotation, whose first call imports scipy.spatial
+            # (~0.3 s): made here, it would land in the first tracked frame (~1 ms a frame over 300 frames)
+            so3_log(np.eye(3))
 
     # ----- public API --------------------------------------------------------------------------------------
     @property
