@@ -334,6 +334,41 @@ def relabel_band(mask: np.ndarray, inner: np.ndarray, outer: np.ndarray, codes: 
     return out
 
 
+@njit(**_JIT)
+def _reflect_101(i: int, n: int) -> int:
+    """Index i folded into 0..n-1 as OpenCV's BORDER_REFLECT_101 folds it (gfedcb|abcdefgh|gfedcba)."""
+    if n == 1:
+        return 0
+    while i < 0 or i >= n:
+        i = -i if i < 0 else 2 * n - 2 - i
+    return i
+
+
+@njit(**_JIT)
+def box_means_at(gray: np.ndarray, rows: np.ndarray, cols: np.ndarray, radius: int) -> np.ndarray:
+    """(m,) float32 means of the (2 radius + 1)^2 patches of an HxW uint8 image centred at (m,) int64 pixels
+    (rows, cols inside the image): cv2.boxFilter(gray, cv2.CV_32F, (2 r + 1, 2 r + 1)) read at those pixels, bit
+    for bit. OpenCV sums the window in integers (reflect-101 border) and scales the sum in float32 on the columns
+    its SIMD loop covers (all but the last W % 4, for any vector width: a 4-lane pass follows the wide one) and in
+    double on those last columns; both are reproduced here (`track_refinement._point_means_exact` checks it
+    against OpenCV once per image shape)."""
+    h, w = gray.shape
+    side = 2 * radius + 1
+    scale = 1.0 / (side * side)
+    scale32 = np.float32(scale)
+    vector_cols = w - w % 4
+    out = np.empty(len(rows), dtype=np.float32)
+    for k in range(len(rows)):
+        r0, c0 = rows[k], cols[k]
+        total = 0
+        for di in range(-radius, radius + 1):
+            i = _reflect_101(r0 + di, h)
+            for dj in range(-radius, radius + 1):
+                total += np.int64(gray[i, _reflect_101(c0 + dj, w)])
+        out[k] = np.float32(total) * scale32 if c0 < vector_cols else np.float32(total * scale)
+    return out
+
+
 def warm_up() -> None:
     """Compile (first time on this machine) or load from the cache every kernel for the array types the tracker
     passes, so that no compile happens inside a timed frame."""
@@ -357,3 +392,4 @@ def warm_up() -> None:
     codes = colour_codes(rgb, 3)
     masked_histograms(codes, valid, valid, 512)
     relabel_band(valid, valid, valid, codes, np.zeros(512, dtype=np.bool_))
+    box_means_at(np.zeros((2, 3), dtype=np.uint8), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), 4)

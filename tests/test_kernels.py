@@ -208,3 +208,14 @@ def test_point_depth_image_is_a_nearest_point_z_buffer(rng):
 
 def test_warm_up_runs():
     kernels.warm_up()
+
+
+@pytest.mark.parametrize("shape", [(60, 80), (37, 53), (48, 66), (5, 7), (1, 9), (9, 1)])
+def test_box_means_at_is_cv2_box_filter(rng, shape):
+    """The exposure check's patch means, summed at the tracks only, are cv2.boxFilter's float32 means bit for bit
+    (reflect-101 border; float32 scaling on OpenCV's SIMD columns, double on the last W % 4)."""
+    gray = rng.integers(0, 256, size=shape, dtype=np.uint8)
+    rows, cols = (a.ravel().astype(np.int64) for a in np.meshgrid(np.arange(shape[0]), np.arange(shape[1]),
+                                                                   indexing="ij"))
+    got = kernels.box_means_at(gray, rows, cols, 4).reshape(shape)
+    assert np.array_equal(got, cv2.boxFilter(gray, cv2.CV_32F, (9, 9)))

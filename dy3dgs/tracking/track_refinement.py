@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from dy3dgs import kernels
+
 
 @dataclass
 class TrackRefinementConfig:
@@ -77,21 +79,42 @@ _PATCH_PX = 9  # side of the patches whose mean brightness is compared (px): a f
 
 
 _last_reference: list = [None, None]  # (a keyframe's image, its patch means): every frame refines against the same one
+_exact_shapes: dict = {}  # image shape -> whether `kernels.box_means_at` reproduces cv2.boxFilter there
+
+
+def _point_means_exact(shape: tuple[int, int]) -> bool:
+    """Whether `kernels.box_means_at` gives cv2.boxFilter's float32 means bit for bit on HxW images of this
+    shape (on this machine's OpenCV): checked once per shape on a random image, at every column (where the float
+    scaling changes) and on the rows at and near the borders (where the reflection does), plus a few inner ones."""
+    if shape not in _exact_shapes:
+        h, w = shape
+        gray = np.random.default_rng(0).integers(0, 256, size=shape, dtype=np.uint8)
+        reference = cv2.boxFilter(gray, cv2.CV_32F, (_PATCH_PX, _PATCH_PX))
+        rows = np.unique(np.r_[np.arange(min(h, 12)), np.arange(max(h - 12, 0), h), np.arange(0, h, 37)])
+        rr, cc = (a.ravel().astype(np.int64) for a in np.meshgrid(rows, np.arange(w), indexing="ij"))
+        got = kernels.box_means_at(gray, rr, cc, _PATCH_PX // 2)
+        _exact_shapes[shape] = bool(np.array_equal(got, reference[rr, cc]))
+    return _exact_shapes[shape]
 
 
 def _patch_means(gray: np.ndarray, uv: np.ndarray, cache: bool = False) -> np.ndarray:
-    """(m,) mean grey level of the `_PATCH_PX` square patch around each (m, 1, 2) refinement-pixel position
-    (positions clipped to the image). cache: keep this image's filtered means for the next call with the very
-    same array (the keyframe the tracks are refined against)."""
+    """(m,) float32 mean grey level of the `_PATCH_PX` square patch around each (m, 1, 2) refinement-pixel
+    position (positions clipped to the image), as cv2.boxFilter gives it. cache: keep this image's filtered means
+    for the next call with the very same array (the keyframe the tracks are refined against); without it the
+    means are summed at the m positions only (`kernels.box_means_at`, the same floats): filtering a whole
+    640x480 frame to read ~1000 of its pixels cost ~0.5 ms a frame."""
     h, w = gray.shape
+    centres = np.rint(uv.reshape(-1, 2)).astype(np.int64)
+    rows, cols = np.clip(centres[:, 1], 0, h - 1), np.clip(centres[:, 0], 0, w - 1)
     if cache and _last_reference[0] is gray:
         means = _last_reference[1]
+    elif not cache and gray.dtype == np.uint8 and _point_means_exact(gray.shape):
+        return kernels.box_means_at(np.ascontiguousarray(gray), rows, cols, _PATCH_PX // 2)
     else:
         means = cv2.boxFilter(gray, cv2.CV_32F, (_PATCH_PX, _PATCH_PX))
         if cache:
             _last_reference[:] = [gray, means]
-    centres = np.rint(uv.reshape(-1, 2)).astype(np.int64)
-    return means[np.clip(centres[:, 1], 0, h - 1), np.clip(centres[:, 0], 0, w - 1)]
+    return means[rows, cols]
 
 
 def exposure_gain(reference_gray: np.ndarray, current_gray: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> float:
