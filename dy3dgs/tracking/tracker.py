@@ -592,12 +592,15 @@ class Tracker:
 
     # ----- images and masks ----------------------------------------------------------------------------------
     def _downsize(self, frame: Frame) -> tuple[np.ndarray, np.ndarray | None]:
+        """The frame's HxWx3 rgb and HxW depth (or None) at the processing resolution. The depth only for a
+        source that reads it (`DepthSource.requires_sensor`): a monocular run's frames may carry a depth no one
+        reads (a generated scene's), and resizing it cost ~0.1-0.3 ms a frame."""
         size = (self.proc.width, self.proc.height)
         if (frame.rgb.shape[1], frame.rgb.shape[0]) == size:
             return frame.rgb, frame.depth
         rgb = cv2.resize(frame.rgb, size, interpolation=cv2.INTER_AREA)
         depth = None
-        if frame.depth is not None:
+        if frame.depth is not None and self.depth.requires_sensor:
             depth = cv2.resize(frame.depth, size, interpolation=cv2.INTER_NEAREST)
         return rgb, depth
 
