@@ -78,7 +78,7 @@ _MIN_PATCHES = 100  # fewer usable patches give no gain (20 re-found tracks once
 _PATCH_PX = 9  # side of the patches whose mean brightness is compared (px): a few px of track error hardly moves it
 
 
-_last_reference: list = [None, None]  # (a keyframe's image, its patch means): every frame refines against the same one
+_last_reference: list = [None, None]  # (a keyframe's image, its filtered means) where `kernels.box_means_at` is not exact
 _exact_shapes: dict = {}  # image shape -> whether `kernels.box_means_at` reproduces cv2.boxFilter there
 
 
@@ -99,17 +99,19 @@ def _point_means_exact(shape: tuple[int, int]) -> bool:
 
 def _patch_means(gray: np.ndarray, uv: np.ndarray, cache: bool = False) -> np.ndarray:
     """(m,) float32 mean grey level of the `_PATCH_PX` square patch around each (m, 1, 2) refinement-pixel
-    position (positions clipped to the image), as cv2.boxFilter gives it. cache: keep this image's filtered means
-    for the next call with the very same array (the keyframe the tracks are refined against); without it the
-    means are summed at the m positions only (`kernels.box_means_at`, the same floats): filtering a whole
-    640x480 frame to read ~1000 of its pixels cost ~0.5 ms a frame."""
+    position (positions clipped to the image), as cv2.boxFilter gives it. The means are summed at the m positions
+    only (`kernels.box_means_at`, the same floats): filtering a whole 640x480 frame to read ~1000 of its pixels
+    cost 0.2-0.9 ms a call, and the reacquisition of hidden points refines against several keyframes a frame,
+    which no one-image cache holds. Where the kernel is not exact (`_point_means_exact`), the image is filtered;
+    cache: then keep this image's filtered means for the next call with the very same array (the keyframe the
+    tracks are refined against)."""
     h, w = gray.shape
     centres = np.rint(uv.reshape(-1, 2)).astype(np.int64)
     rows, cols = np.clip(centres[:, 1], 0, h - 1), np.clip(centres[:, 0], 0, w - 1)
+    if gray.dtype == np.uint8 and _point_means_exact(gray.shape):
+        return kernels.box_means_at(np.ascontiguousarray(gray), rows, cols, _PATCH_PX // 2)
     if cache and _last_reference[0] is gray:
         means = _last_reference[1]
-    elif not cache and gray.dtype == np.uint8 and _point_means_exact(gray.shape):
-        return kernels.box_means_at(np.ascontiguousarray(gray), rows, cols, _PATCH_PX // 2)
     else:
         means = cv2.boxFilter(gray, cv2.CV_32F, (_PATCH_PX, _PATCH_PX))
         if cache:
