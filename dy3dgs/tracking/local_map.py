@@ -151,9 +151,13 @@ class LocalMap:
         T_cw = invert(T_wc)
         scale = refinement_scale(gray_now.shape, self.proc)
         revived = 0
+        # active tracks flagged by id, in place of np.isin's sorts once per keyframe (the same membership); the
+        # revived ones are flagged as they become active
+        active = np.zeros(len(tracks.xyz), dtype=bool)
+        active[tracks.ids] = True
         for kf in sorted((k for k in tracks.observations if k in self.kf_gray), reverse=True):
             ids, uv_kf = tracks.observations[kf]
-            pick = ~np.isin(ids, tracks.ids) & tracks.has_point(ids)  # revived ones are active by now
+            pick = ~active[ids] & tracks.has_point(ids)  # revived ones are active by now
             if not pick.any():
                 continue
             ids, uv_kf = ids[pick], uv_kf[pick]
@@ -174,6 +178,7 @@ class LocalMap:
             found, _ = refine_from_reference(self.kf_gray[kf], gray_now, uv_kf, uv, scale, self.refinement,
                                              measured)
             tracks.revive(ids[measured], found[measured])
+            active[ids[measured]] = True
             revived += int(measured.sum())
         return revived
 
