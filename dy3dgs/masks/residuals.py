@@ -77,6 +77,22 @@ def gric(errors_px: np.ndarray, noise_px: float, manifold_dim: int, n_params: in
 MODEL_SELECTIONS = ("inliers", "gric")
 
 
+_PIXEL_ROWS: dict = {}  # (H, W) -> `_pixel_rows`' two arrays, read-only
+
+
+def _pixel_rows(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """((H W, 2) float64 pixel coordinates (u, v) in row-major order, (H W, 3) the same homogeneous), made once
+    per image size: every frame before the first pose evaluates its two-view model at every pixel, and building
+    the grid cost ~2.7 ms of the ~14 ms a call. Read-only, as they are shared between calls."""
+    if (h, w) not in _PIXEL_ROWS:
+        uv0 = pixel_grid(h, w).reshape(-1, 2).astype(np.float64)
+        x0 = np.concatenate([uv0, np.ones((len(uv0), 1))], axis=1)
+        uv0.setflags(write=False)
+        x0.setflags(write=False)
+        _PIXEL_ROWS[(h, w)] = (uv0, x0)
+    return _PIXEL_ROWS[(h, w)]
+
+
 def model_free_residual(flow: np.ndarray, grid_step: int = 8, ransac_px: float = 1.0,
                         selection: str = "inliers", noise_px: float = 0.5) -> np.ndarray | None:
     """Residual to a two-view model fitted robustly to the flow itself: HxWx2 -> HxW float32 pixels, or None when
@@ -121,9 +137,8 @@ def model_free_residual(flow: np.ndarray, grid_step: int = 8, ransac_px: float =
         gric_H = gric(_homography_error(H, s0, s1) / np.sqrt(2.0), noise_px, manifold_dim=2, n_params=8)
         gric_F = gric(_sampson_error(F, s0, s1), noise_px, manifold_dim=3, n_params=7)
         use_H = gric_H <= gric_F
-    uv0 = pixel_grid(h, w).reshape(-1, 2).astype(np.float64)
+    uv0, x0 = _pixel_rows(h, w)
     uv1 = uv0 + flow.reshape(-1, 2)
-    x0 = np.concatenate([uv0, np.ones((len(uv0), 1))], axis=1)
     r = _homography_error(H, x0, uv1) if use_H else _sampson_error(F, x0, uv1)
     return r.reshape(h, w).astype(np.float32)
 
