@@ -54,7 +54,9 @@ reacquire_below: 200        # monocular: below this many tracked map points, re-
                             # scale: tuning seeds 10-13 walking 3.35 -> 1.02 cm mean, handheld walking 2.19 -> 1.50)
 reacquire_when_thin: true   # ... and also while the map is thin (below thin_map_below): people crossing the walking
                             # scene thin its map, and the thin-map rule's new points had kept it above 200, so the
-                            # hidden points were never revived (results/turning_paths.md)
+                            # hidden points were never revived. Tuning seeds 10-13 against the rule without it (cm,
+                            # results/turning_paths.md): walking 1.50 -> 1.07, balloon 1.10 -> 0.97, handheld box
+                            # 0.82 -> 0.75; COST: handheld walking 1.32 -> 1.57, handheld balloon 0.76 -> 0.94
 triangulate_every_frame: false  # monocular: triangulate new points every frame, not only at keyframes
 thin_map_below: 400         # monocular: while fewer map points than this are tracked (0 = never), triangulate at
                             # every frame and accept ... A fast turn sweeps the map out of view (TUM walk_rpy: ~1,050
@@ -62,12 +64,14 @@ thin_map_below: 400         # monocular: while fewer map points than this are tr
                             # pass the 1 deg test. Tuning seeds 10-13, 0 -> 400 (cm, results/turning_paths.md): walk_rpy
                             # box 12.7 -> 7.6, static 7.3 -> 2.4, walking 12.4 -> 13.5; handheld box 1.25 -> 0.82,
                             # walking 1.63 -> 1.32, balloon 0.91 -> 0.76; static camera + person 1.17 -> 0.73; box,
-                            # static, balloon level; COST: walking 1.05 -> 1.50 (every seed worse)
+                            # static, balloon level; COST: walking 1.05 -> 1.50 (every seed worse; 1.07 with
+                            # reacquire_when_thin and the margin below)
 thin_map_min_deg: 0.5       # ... rays meeting at this angle (degrees) instead of triangulation_min_deg (both changes
                             # made everywhere instead cost 20-86 % on four of the five plain scenes)
 thin_map_mask_margin_px: 8  # ... except tracks within this many px of the grown dynamic mask, which keep 1 deg: a mover's
                             # parallax passes the smaller angle before the wall's (null: no exception; 0: the mask's
-                            # rim only; results/turning_paths.md)
+                            # rim only). Static camera + person, tuning seeds 10-13: null 1.16 -> 8 0.79 cm (seed 12
+                            # 2.24 -> 0.69; results/turning_paths.md)
 render_fill_below: 0.0      # Gaussian-map render fills the map depth when points cover less of the view (0 = never:
                             # measured no more accurate than the point fill, at 28 % of the tracking FPS) ...
 render_fill_tolerance: 0.05 # ... scaled to the points, and only when it agrees with them (MAD of log depth ratio)
