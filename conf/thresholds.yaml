@@ -18,31 +18,31 @@ synthetic:
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0030, 0.0035, 0.0105], median: 0.0035, note: '2026-12-25, at d141e6c (thin-map rule on; without it walking seed 2 0.0059, balloon seed 1 0.0033, the ratio 1.04), 2-core CPU'}
+      measured: {seeds: [0.0030, 0.0035, 0.0140], median: 0.0035, note: '2026-12-25, at 85c7e0e (session 24: reacquire while thin, mover margin; against d141e6c walking seed 2 0.0105 -> 0.0140 on these 40 frames, the others within 0.0005, the balloon ratio 0.51 -> 0.46), 2-core CPU'}
     - name: fused+single_pass+sensor
       seq: synth_walking
       variant: {mask: fused, pose: single_pass, depth: sensor}
       slow: true
       ate_rmse_max_m: 0.007          # 0.017 before the rolling-shutter bending solve (median 0.0055 then)
-      measured: {seeds: [0.0024, 0.0052, 0.0034], median: 0.0034, note: '2026-12-25, at d141e6c (thin-map rule on; without it walking seed 2 0.0059, balloon seed 1 0.0033, the ratio 1.04), 2-core CPU'}
+      measured: {seeds: [0.0024, 0.0052, 0.0034], median: 0.0034, note: '2026-12-25, at 85c7e0e (session 24: reacquire while thin, mover margin; against d141e6c walking seed 2 0.0105 -> 0.0140 on these 40 frames, the others within 0.0005, the balloon ratio 0.51 -> 0.46), 2-core CPU'}
     - name: fused+single_pass+map
       seq: synth_balloon
       variant: {mask: fused, pose: single_pass, depth: map}
       frames: 60
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0037, 0.0060, 0.0031], median: 0.0037, note: '2026-12-25, at d141e6c (thin-map rule on; without it walking seed 2 0.0059, balloon seed 1 0.0033, the ratio 1.04), 2-core CPU'}
+      measured: {seeds: [0.0039, 0.0060, 0.0032], median: 0.0039, note: '2026-12-25, at 85c7e0e (session 24: reacquire while thin, mover margin; against d141e6c walking seed 2 0.0105 -> 0.0140 on these 40 frames, the others within 0.0005, the balloon ratio 0.51 -> 0.46), 2-core CPU'}
     - name: fused+iterative+map
       seq: synth_balloon
       variant: {mask: fused, pose: iterative, depth: map}
       frames: 60
       slow: true
       ate_rmse_max_m: 0.014
-      measured: {seeds: [0.0037, 0.0062, 0.0032], median: 0.0037, note: '2026-12-25, at d141e6c (thin-map rule on; without it walking seed 2 0.0059, balloon seed 1 0.0033, the ratio 1.04), 2-core CPU'}
+      measured: {seeds: [0.0038, 0.0061, 0.0032], median: 0.0038, note: '2026-12-25, at 85c7e0e (session 24: reacquire while thin, mover margin; against d141e6c walking seed 2 0.0105 -> 0.0140 on these 40 frames, the others within 0.0005, the balloon ratio 0.51 -> 0.46), 2-core CPU'}
     - name: fused+single_pass+map
       seq: synth_static          # the control: masking must not hurt a static scene
       variant: {mask: fused, pose: single_pass, depth: map}
       ate_rmse_max_m: 0.011
-      measured: {seeds: [0.0026, 0.0032, 0.0072], median: 0.0032, note: '2026-12-25, at d141e6c (thin-map rule on; without it walking seed 2 0.0059, balloon seed 1 0.0033, the ratio 1.04), 2-core CPU'}
+      measured: {seeds: [0.0026, 0.0032, 0.0074], median: 0.0032, note: '2026-12-25, at 85c7e0e (session 24: reacquire while thin, mover margin; against d141e6c walking seed 2 0.0105 -> 0.0140 on these 40 frames, the others within 0.0005, the balloon ratio 0.51 -> 0.46), 2-core CPU'}
   # median over the seeds of ATE(variant) / ATE(same variant with mask=none), on the same frames
   ratios:
     - name: fused-vs-none+map
@@ -50,13 +50,11 @@ synthetic:
       variant: {mask: fused, pose: single_pass, depth: map}
       frames: 60
       ratio_max: 0.5
-      # strict xfail in tests/test_regression_gates.py (it errors once the gate holds again: then drop this line)
-      known_failure: "since the tracker rework (track refinement, 24abe43..461dbc2; measured at 9d50ffe) mask=none
-        tracks these clips about as well as fused (balloon 60 frames: ratios 0.97, 1.01, 3.84 - seed 2 is worse
-        WITH the mask; walking 40: 1.06, 0.99, 0.41; box 60: 0.88, 0.68, 0.89): re-set this gate (a longer or more
-        dynamic clip) or make the mask pay again. At d141e6c (thin-map rule on) balloon 60 frames reads 1.15, 0.51,
-        0.33: the median is at the ceiling's edge, so this xfail may turn into an error on another install"
-      measured: {seeds: [1.1495, 0.5089, 0.3280], median: 0.5089, note: '2026-12-25, at d141e6c (thin-map rule on; without it walking seed 2 0.0059, balloon seed 1 0.0033, the ratio 1.04), 2-core CPU'}
+      # It was a known failure (a strict xfail) from the tracker rework (24abe43..461dbc2) to session 24: mask=none
+      # tracked these clips about as well as fused (at 9d50ffe balloon 60 frames 0.97, 1.01, 3.84; at d141e6c 1.15,
+      # 0.51, 0.33). Since the reacquisition while thin (85c7e0e) it holds again, narrowly (seed 0 is still worse WITH
+      # the mask): a change that takes the median above 0.5 fails it.
+      measured: {seeds: [1.2080, 0.4604, 0.3361], median: 0.4604, note: '2026-12-25, at 85c7e0e (session 24: reacquire while thin, mover margin; against d141e6c walking seed 2 0.0105 -> 0.0140 on these 40 frames, the others within 0.0005, the balloon ratio 0.51 -> 0.46), 2-core CPU'}
 
 # real: `make test-slow`, only for sequences present under the data root. The ceiling of each sequence is
 # tolerance_factor x the paper's published keyframe ATE of `method` for it (conf/published/<table>.yaml), for the
