@@ -54,9 +54,10 @@ reacquire_below: 200        # monocular: below this many tracked map points, re-
                             # scale: tuning seeds 10-13 walking 3.35 -> 1.02 cm mean, handheld walking 2.19 -> 1.50)
 reacquire_when_thin: true   # ... and also while the map is thin (below thin_map_below): people crossing the walking
                             # scene thin its map, and the thin-map rule's new points had kept it above 200, so the
-                            # hidden points were never revived. Tuning seeds 10-13 against the rule without it (cm,
-                            # results/turning_paths.md): walking 1.50 -> 1.07, balloon 1.10 -> 0.97, handheld box
-                            # 0.82 -> 0.75; COST: handheld walking 1.32 -> 1.57, handheld balloon 0.76 -> 0.94
+                            # hidden points were never revived. Tuning seeds 10-13, the rule without -> with this
+                            # and the margin below (cm, results/turning_paths.md): walking 1.50 -> 1.07, balloon
+                            # 1.10 -> 0.97, handheld box 0.82 -> 0.75; COST: handheld walking 1.32 -> 1.57,
+                            # handheld balloon 0.76 -> 0.94
 triangulate_every_frame: false  # monocular: triangulate new points every frame, not only at keyframes
 thin_map_below: 400         # monocular: while fewer map points than this are tracked (0 = never), triangulate at
                             # every frame and accept ... A fast turn sweeps the map out of view (TUM walk_rpy: ~1,050
