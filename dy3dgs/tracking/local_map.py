@@ -9,8 +9,6 @@ sensor depth at birth. Ground truth is never read here.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import cv2
 import numpy as np
 
@@ -224,26 +222,25 @@ class LocalMap:
         with the wrong poses the new tracks never passed the triangulation tests (results/turning_paths.md)."""
         return self.config.thin_map_below > 0 and self.mapped_count() < self.config.thin_map_below
 
-    def refill(self, T_wc: np.ndarray, gray_now: np.ndarray | None,
-               forbidden: Callable[[], np.ndarray | None]) -> None:
+    def refill(self, T_wc: np.ndarray, gray_now: np.ndarray | None, movers: np.ndarray | None) -> None:
         """Between keyframes, at a tracked frame's pose T_wc (monocular): while the map is `thin`, triangulate new
         points at the thin-map angle (`triangulate_new`; at every frame with `triangulate_every_frame`), and look
         again for the map points whose tracks died (`reacquire_points`) below `reacquire_below` tracked points or,
-        with `reacquire_when_thin`, while the map is thin. `forbidden()` gives the HxW bool pixels of movers (the
-        grown dynamic mask, or None); it is only called while the map is thin or points are looked for.
+        with `reacquire_when_thin`, while the map is thin. movers: the HxW bool pixels of movers (the grown dynamic
+        mask, or None), where no point is revived and, within `thin_map_mask_margin_px`, none is made at the
+        smaller angle.
 
         Why reacquire while thin: people crossing the generator's walking scene thin its map below 400 points
         without any turn. The new points kept it above the 200 where reacquisition starts, so the hidden points of
         older keyframes were never revived: seed 10 held 367 map points after keyframe 136 where it held 803 with
         the rule off, and ATE went 1.05 -> 1.94 cm (results/turning_paths.md)."""
         thin = self.thin  # judged before either adds points: the two refill the same thin map
-        movers = forbidden() if thin else None
         if self.config.triangulate_every_frame or thin:
             margin = self.config.thin_map_mask_margin_px
             self.triangulate_new(T_wc, thin, self._near(movers, margin) if thin and margin is not None else None)
         if self.config.reacquire_below > 0 and (self.mapped_count() < self.config.reacquire_below
                                                 or (self.config.reacquire_when_thin and thin)):
-            self.reacquire_points(T_wc, gray_now, movers if thin else forbidden())
+            self.reacquire_points(T_wc, gray_now, movers)
 
     @staticmethod
     def _near(mask: np.ndarray | None, margin_px: int) -> np.ndarray | None:
@@ -268,6 +265,9 @@ class LocalMap:
         tracks = self.tracks
         ids_now, uv_now = tracks.ids, tracks.positions
         unmapped = ~tracks.has_point(ids_now)
+        # tracks beside movers keep the ordinary angle (only matters while it is the larger one)
+        beside_movers = (tracks.on_mask(near_movers) if near_movers is not None
+                         and min_deg < self.config.triangulation_min_deg else None)
         births = tracks.birth_keyframe[ids_now]
         for kf in np.unique(births[unmapped]):
             if kf < 0 or kf not in self.kf_poses:
@@ -287,11 +287,8 @@ class LocalMap:
                 err = np.maximum(err, np.linalg.norm(proj - uv, axis=1))
             angle = parallax_deg(Xa, T_b @ invert(T_a))
             good = (Xa[:, 2] > 0) & (Xb[:, 2] > 0) & (err < 1.5) & (angle > min_deg)
-            if near_movers is not None and min_deg < self.config.triangulation_min_deg:
-                h, w = near_movers.shape
-                beside = near_movers[np.clip(np.rint(uv_c[:, 1]).astype(int), 0, h - 1),
-                                     np.clip(np.rint(uv_c[:, 0]).astype(int), 0, w - 1)]
-                good &= ~beside | (angle > self.config.triangulation_min_deg)
+            if beside_movers is not None:
+                good &= ~beside_movers[sel] | (angle > self.config.triangulation_min_deg)
             tracks.xyz[ids[good]] = Xw[good]
 
     def point_depth(self, T_wc: np.ndarray, intrinsics: Intrinsics, splat_px: int) -> np.ndarray | None:

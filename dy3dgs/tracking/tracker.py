@@ -348,7 +348,7 @@ class Tracker:
         if not lost:
             self.map.drop_track_outliers(T_wc)
         if not lost and self._map_only:
-            self.map.refill(T_wc, self._gray_now, lambda: grown_unsafe)
+            self.map.refill(T_wc, self._gray_now, grown_unsafe)
         anchor = self.map.latest_keyframe
         n_mapped = self.map.mapped_count()
         is_kf = False

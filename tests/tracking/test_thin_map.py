@@ -122,20 +122,20 @@ def _occluded_map(**config) -> tuple[LocalMap, np.ndarray, np.ndarray, np.ndarra
 def test_a_map_thinned_by_an_occluder_gets_its_old_points_back_as_well_as_new_ones():
     local_map, T_wc, moved, dead, unmapped = _occluded_map()  # defaults: thin below 400, reacquire when thin
     assert 200 < local_map.mapped_count() < 400 and local_map.thin
-    local_map.refill(T_wc, moved, lambda: None)
+    local_map.refill(T_wc, moved, None)
     assert np.isin(dead, local_map.tracks.ids).mean() > 0.8
     assert local_map.tracks.has_point(unmapped).mean() > 0.9
 
 
 def test_without_reacquire_when_thin_the_old_points_stay_dead():
     local_map, T_wc, moved, dead, unmapped = _occluded_map(reacquire_when_thin=False)
-    local_map.refill(T_wc, moved, lambda: None)  # 250 map points: above reacquire_below (200)
+    local_map.refill(T_wc, moved, None)  # 250 map points: above reacquire_below (200)
     assert not np.isin(dead, local_map.tracks.ids).any()
     assert local_map.tracks.has_point(unmapped).mean() > 0.9
 
 
 def test_a_map_that_is_not_thin_neither_mints_nor_looks_for_old_points():
     local_map, T_wc, moved, dead, unmapped = _occluded_map(thin_map_below=0)
-    local_map.refill(T_wc, moved, lambda: None)
+    local_map.refill(T_wc, moved, None)
     assert not np.isin(dead, local_map.tracks.ids).any()
     assert not local_map.tracks.has_point(unmapped).any()
