@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from omegaconf import OmegaConf
 
 from dy3dgs import registry
 from dy3dgs.data.synthetic import write_sequence
 from dy3dgs.data.tum import TumSequence
+from dy3dgs.eval.map_gates import mapping_defaults
 from dy3dgs.mapping.mapper import Keyframe, Mapper
 from dy3dgs.report.records import provenance, write_json_atomic
 
@@ -33,18 +33,6 @@ ROUNDS = 3
 
 
 PRESETS = ("default", "low")
-
-
-def mapping_defaults(preset: str = "default", **overrides) -> dict:
-    """conf/mapping/<preset>.yaml over default.yaml (a preset's Hydra `defaults` list is default + itself)."""
-    cfg = OmegaConf.load(REPO / "conf" / "mapping" / "default.yaml")
-    if preset != "default":
-        layer = OmegaConf.load(REPO / "conf" / "mapping" / f"{preset}.yaml")
-        layer.pop("defaults", None)
-        cfg = OmegaConf.merge(cfg, layer)
-    cfg = OmegaConf.to_container(cfg, resolve=True)
-    cfg.pop("enabled", None)
-    return {**cfg, **overrides}
 
 
 @pytest.fixture(scope="module")

@@ -65,6 +65,32 @@ real:
   tables: [tum, bonn]
   variant: {mask: fused, pose: single_pass, depth: map}
 
+# mapping: the mapper's own gates (tests/mapping/test_mapping_gates.py, dy3dgs.eval.map_gates). The mapper alone on
+# the first `frames` frames of a generated sequence (at `resolution`), a keyframe every `keyframe_every` frames with
+# its ground-truth pose, dynamic mask and sensor depth, the default mapping settings in sync mode; scored on the
+# static pixels of the held-out frames between the keyframes, at their ground-truth poses. A gate holds when the
+# MEDIAN over `seeds` reaches its floor: `psnr_min_db` (held-out PSNR with `loss`) or `gain_min_db` (PSNR with
+# loss=paper minus loss=uniform: the dynamic-aware loss must keep the people out of the static map). Floors: about
+# 1.5 dB under the measured median (PSNR), about half of it (gain). `measured_db:` holds the figures when last
+# measured; re-measure after a mapper change:
+#   python -m dy3dgs.eval.map_gates            # prints every gate's per-seed figures, median and verdict
+#   python -m dy3dgs.eval.map_gates --write    # ... and rewrites the `measured_db:` lines below (nothing else)
+mapping:
+  frames: 60
+  keyframe_every: 10
+  resolution: [320, 240]
+  seeds: [0, 1, 2]
+  gates:
+    - name: heldout_psnr_paper
+      seq: synth_walking
+      loss: paper
+      psnr_min_db: 23.5             # about 1.5 dB under the median measured beside it
+      measured_db: {seeds: [25.10, 23.81, 24.96], median: 24.96, note: '2026-12-25, session 25, at 50c9b23''s mapper (conf/mapping/default.yaml unchanged), 2-core CPU'}
+    - name: paper_over_uniform
+      seq: synth_walking
+      gain_min_db: 3.5              # about half the median measured beside it (the issue asks +2 dB)
+      measured_db: {seeds: [7.44, 5.18, 9.65], median: 7.44, note: '2026-12-25, session 25, at 50c9b23''s mapper (conf/mapping/default.yaml unchanged), 2-core CPU'}
+
 # tracker_scenes: the tracker's own gates (tests/tracking/test_tracking_targets.py), on the two ray-cast
 # box-room sequences of tests/tracking/box_room_scene.py (RGB-D, 45 frames at 320x240, seconds each).
 tracker_scenes:

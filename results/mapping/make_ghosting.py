@@ -15,57 +15,15 @@ import json
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 import yaml
-from omegaconf import OmegaConf
 
-from dy3dgs import registry
 from dy3dgs.data.synthetic import write_sequence
 from dy3dgs.data.tum import TumSequence
-from dy3dgs.eval.images import psnr, ssim
-from dy3dgs.mapping.mapper import Keyframe, Mapper
+from dy3dgs.eval.images import psnr
+from dy3dgs.eval.map_gates import mapper_alone, mapping_defaults
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def mapping_defaults(**overrides) -> dict:
-    cfg = OmegaConf.to_container(OmegaConf.load(REPO / "conf" / "mapping" / "default.yaml"), resolve=True)
-    cfg.pop("enabled", None)
-    return {**cfg, **overrides}
-
-
-def pose_lookup(trajectory):
-    def pose_at(t: float) -> np.ndarray:
-        return trajectory.poses[int(np.argmin(np.abs(trajectory.timestamps - t)))]
-    return pose_at
-
-
-def run(sequence, loss_name: str, renderer_name: str, keyframe_every: int, **mapping) -> tuple:
-    gt = sequence.ground_truth()
-    pose_at = pose_lookup(gt.trajectory)
-    mapper = Mapper(sequence.intrinsics, registry.build("renderer", renderer_name), registry.build("loss", loss_name),
-                    **mapping_defaults(concurrent=False, **mapping))
-    frames = [sequence.frame(i) for i in range(len(sequence))]
-    keyframes = list(range(0, len(frames), keyframe_every))
-    for i in keyframes:
-        f = frames[i]
-        mapper.add_keyframe(Keyframe(i, f.timestamp, f.rgb, f.depth, gt.mask_for(i), pose_at(f.timestamp)))
-    summary = mapper.finish()
-    scores, renders = {"keyframes": [], "held_out": []}, {}
-    for i, f in enumerate(frames):
-        static = ~gt.mask_for(i)
-        render, _, _ = mapper.render(pose_at(f.timestamp), sequence.intrinsics)
-        renders[i] = render
-        scores["keyframes" if i in keyframes else "held_out"].append(
-            (psnr(render, f.rgb, static), ssim(render, f.rgb, static)))
-    out = {"loss": loss_name, "mapping_ms_per_kf": summary.mapping_ms_per_kf, "keyframes": summary.keyframes,
-           "gaussians": summary.gaussians, "nan_recoveries": summary.nan_recoveries,
-           "prune_counts": mapper.prune_counts}
-    for part, rows in scores.items():
-        out[f"psnr_static_{part}"] = float(np.mean([r[0] for r in rows])) if rows else None
-        out[f"ssim_static_{part}"] = float(np.mean([r[1] for r in rows])) if rows else None
-    return out, renders, frames
 
 
 def figure(path: Path, frame, mask, renders: dict, results: dict) -> None:
@@ -124,7 +82,8 @@ def main() -> None:
     results, renders = {}, {}
     for loss in ("paper", "uniform"):
         start = time.perf_counter()
-        results[loss], all_renders, frames = run(sequence, loss, args.renderer, args.keyframe_every, **overrides)
+        results[loss], all_renders, frames = mapper_alone(sequence, loss, args.renderer, args.keyframe_every,
+                                                           **overrides)
         results[loss]["wall_s"] = time.perf_counter() - start
         renders[loss] = all_renders
         print(json.dumps(results[loss]), flush=True)

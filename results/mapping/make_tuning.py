@@ -22,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from make_ghosting import REPO, run  # noqa: E402 - the same mapper-alone run
+from dy3dgs.eval.map_gates import mapper_alone as run  # the mapper-alone run of make_ghosting.py and the gates
+
+REPO = Path(__file__).resolve().parents[2]
 
 # name -> overrides of conf/mapping/default.yaml
 SETTINGS = {
