@@ -267,6 +267,10 @@ def _track_sequence(cfg, sequence, tracker, mapper, state: RunState, mask_scores
 
     # frames are decoded a few ahead on the second core (PNG decoding is a sixth of a 640x480 frame's time)
     frames = readable_frames(sequence, str(cfg.bad_frames) == "skip", count_skipped, prefetch=4)
+    # A keyframe without a mask estimate (the first frame: no flow yet) waits for the next frame's mask: handed
+    # over with its own empty mask, it seeded every person in view into the static map, where with a measured
+    # depth they stood as ghosts for the rest of the run (results/mapping/README.md, "first keyframe")
+    unmasked: Keyframe | None = None
     for index, frame in frames:
         t0 = time.perf_counter()
         result = tracker.track(frame)
@@ -277,15 +281,25 @@ def _track_sequence(cfg, sequence, tracker, mapper, state: RunState, mask_scores
         shown.update(index + 1)
         if index > 0:  # frame 0 has no flow and so no mask estimate
             mask_scores.add(index, result.mask)
+        if mapper is not None and unmasked is not None and result.mask_estimated:
+            unmasked.dynamic_mask = result.unsafe  # the next frame's: its people have moved a pixel or two
+            mapper.add_keyframe(unmasked)
+            unmasked = None
         if result.is_keyframe:
             state.keyframe_timestamps.append(frame.timestamp)
             state.keyframe_indices.append(index)
             if mapper is not None:
                 depth = result.depth if result.depth is not None else np.zeros(frame.shape, np.float32)
-                mapper.add_keyframe(Keyframe(index=index, timestamp=frame.timestamp, rgb=frame.rgb,
-                                             depth=depth, dynamic_mask=result.unsafe, T_wc=result.T_wc,
-                                             depth_measured=result.depth_measured))
+                keyframe = Keyframe(index=index, timestamp=frame.timestamp, rgb=frame.rgb, depth=depth,
+                                    dynamic_mask=result.unsafe, T_wc=result.T_wc,
+                                    depth_measured=result.depth_measured)
+                if result.mask_estimated:
+                    mapper.add_keyframe(keyframe)
+                else:
+                    unmasked = keyframe
     if mapper is not None:
+        if unmasked is not None:  # a one-frame run: no later mask came
+            mapper.add_keyframe(unmasked)
         mapper.update_poses(tracker.keyframe_poses())
 
 

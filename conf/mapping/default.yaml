@@ -43,6 +43,9 @@ occlusion_tolerance: 0.1      # a Gaussian farther than the keyframe depth by th
 nan_lr_factor: 0.5            # learning rates are multiplied by this after each non-finite recovery
 fill_holes_at_finish: true    # at finish(), seed every keyframe's still-unexplained static pixels (holes left where
                               # a concurrent mapper that fell behind optimised no keyframe; one render per keyframe)
+carve_at_finish: true         # ... then remove Gaussians floating in front of the measured static surface of the
+                              # keyframes (sensor or network depth; dynamic-aware maps only): the fill seeded every
+                              # keyframe's missed person pixels at their depth, a trail of ghosts (README.md)
 final_iterations: 0           # extra steps over all keyframes at finish() (not counted in mapping_ms_per_kf)
 coalesce_backlog: true        # concurrent: keyframes queued behind newer ones are kept as views, not seeded/optimised
 keep_up: true                 # concurrent: a keyframe's optimisation ends early once a newer keyframe waits (after

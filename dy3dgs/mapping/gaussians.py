@@ -293,9 +293,19 @@ class GaussianMap:
         only Gaussians sitting *on* moving objects accumulate dynamic hits. A centre nearer than the depth of a
         static pixel by more than `depth_tolerance` floats in free space there (typically a ghost left where a
         moving object was, that the mask missed): counted in `seen_in_front`. Returns how many were seen."""
-        n = len(self)
-        if n == 0:
+        if len(self) == 0:
             return 0
+        ok, on_dynamic, in_front = self._classify(K, T_wc, dynamic, depth, depth_tolerance)
+        self.seen_in_front += torch.from_numpy(in_front.astype(np.int32))
+        self.seen_dynamic += torch.from_numpy(on_dynamic.astype(np.int32))
+        self.seen_static += torch.from_numpy((ok & ~on_dynamic).astype(np.int32))
+        return int(ok.sum())
+
+    def _classify(self, K: np.ndarray, T_wc: np.ndarray, dynamic: np.ndarray, depth: np.ndarray | None,
+                  depth_tolerance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each Gaussian's centre in one keyframe (arguments as `observe`) -> (seen, on_dynamic, in_front), (N,)
+        bool each: seen in view and not occluded; seen on a dynamic pixel; seen floating in front of the static
+        surface around its pixel."""
         h, w = dynamic.shape
         T_cw = np.linalg.inv(T_wc).astype(np.float32)
         pts = self.means.detach().numpy() @ T_cw[:3, :3].T + T_cw[:3, 3]
@@ -313,11 +323,25 @@ class GaussianMap:
             # the nearest surface around the pixel: a centre on a depth edge is not floating
             near = _min_filter3(depth)[vc, uc]
             in_front = ok & (near > 0) & (z < near * (1 - depth_tolerance)) & ~dynamic[vc, uc]
-        on_dynamic = ok & dynamic[vc, uc]
-        self.seen_in_front += torch.from_numpy(in_front.astype(np.int32))
-        self.seen_dynamic += torch.from_numpy(on_dynamic.astype(np.int32))
-        self.seen_static += torch.from_numpy((ok & ~on_dynamic).astype(np.int32))
-        return int(ok.sum())
+        return ok, ok & dynamic[vc, uc], in_front
+
+    def carve(self, K: np.ndarray, views: list[tuple[np.ndarray, np.ndarray, np.ndarray]], depth_tolerance: float,
+              ratio: float, min_hits: int) -> int:
+        """Free-space carving over many keyframes at once: remove the Gaussians that float in front of the
+        measured static surface in at least `min_hits` of `views` and in at least `ratio` of those that saw them
+        on a static pixel. views: (T_wc 4x4, dynamic HxW bool, measured depth HxW metres) per keyframe, at K's
+        resolution. Unlike `observe` + `prune` it counts every keyframe given, also those no optimisation step
+        visited, and keeps no tally. Returns how many were removed."""
+        if len(self) == 0 or not views:
+            return 0
+        seen_static = np.zeros(len(self), np.int32)
+        floating = np.zeros(len(self), np.int32)
+        for T_wc, dynamic, depth in views:
+            ok, on_dynamic, in_front = self._classify(K, T_wc, dynamic, depth, depth_tolerance)
+            seen_static += ok & ~on_dynamic
+            floating += in_front
+        ghost = (floating >= min_hits) & (floating >= ratio * np.maximum(seen_static, 1))
+        return self.keep_only(torch.from_numpy(~ghost))
 
     def record_contribution(self, weights: torch.Tensor, in_view: torch.Tensor, min_weight: float) -> None:
         """Book one keyframe render: weights (N,) each Gaussian's total blending weight there (pixels), in_view (N,)

@@ -84,6 +84,7 @@ class _MappingView:
     depth_np: np.ndarray
     dynamic_np: np.ndarray
     coarse: "_CoarseView | None" = None
+    depth_measured: bool = False  # depth_np observes the frame (sensor, network), not the tracker's map
 
 
 @dataclass
@@ -138,6 +139,8 @@ class MappingSettings:
     nan_lr_factor: float = 0.5  # learning rates times this after each non-finite recovery
     final_iterations: int = 0  # extra steps over all keyframes at finish()
     fill_holes_at_finish: bool = True  # at finish(), seed every keyframe's still-unexplained static pixels
+    carve_at_finish: bool = True  # ... then remove Gaussians floating in front of measured static surfaces in the
+    #                              keyframes (free-space carving over all of them; dynamic-aware maps only)
     coalesce_backlog: bool = True  # concurrent: keyframes queued behind newer ones only become views
     keep_up: bool = True  # concurrent: a keyframe's optimisation ends early once a newer keyframe waits or the run
     #                       is finishing (`_should_yield`): the mapper follows tracking instead of falling behind
@@ -291,6 +294,8 @@ class Mapper:
                 for view in self._views:
                     self._seed(view, include_dynamic=False)  # no pruning follows: never seed what it would prune
                 self._publish()
+        if self.cfg.carve_at_finish and self.dynamic_aware and self._views:
+            self._carve()
         if self.cfg.final_iterations > 0 and self._views:
             with self._state_lock:
                 self._optimise(self.cfg.final_iterations, list(range(len(self._views))))
@@ -300,6 +305,21 @@ class Mapper:
             keyframes=len(self._views), gaussians=len(self.gaussians), nan_recoveries=self.nan_recoveries,
             optimised_keyframes=self.optimised_keyframes)
         return self._summary
+
+    def _carve(self) -> None:
+        """Free-space carving at finish over every keyframe with a measured depth (sensor, network): a person's
+        pixel the mask missed is seeded at the person's depth and floats in front of the static scene in every
+        other view; the hole fill seeds such pixels of every keyframe at once and no optimisation or pruning
+        follows, so those ghosts stood in the final map in a trail along the person's path. A Gaussian floating
+        in front of the measured static surface in `prune_min_dynamic_hits` keyframes and `prune_dynamic_ratio`
+        of those that saw it is removed (the same rule as the per-keyframe floater pruning, over all keyframes,
+        also those no step optimised). The tracker's map depth is no measurement: with it nothing is carved."""
+        views = [(v.T_wc, v.dynamic_np, v.depth_np) for v in self._views if v.depth_measured]
+        with self._state_lock:
+            removed = self.gaussians.carve(self.map_intrinsics.K, views, self.cfg.occlusion_tolerance,
+                                           self.cfg.prune_dynamic_ratio, self.cfg.prune_min_dynamic_hits)
+            self.prune_counts["carved"] = self.prune_counts.get("carved", 0) + removed
+            self._publish()
 
     def keyframe_poses(self) -> dict[int, np.ndarray]:
         """Keyframe index -> the T_wc the map currently uses."""
@@ -395,7 +415,8 @@ class Mapper:
             depth=torch.from_numpy(target), dynamic=torch.from_numpy(mask),
             viewmat=torch.from_numpy(np.linalg.inv(T_wc).astype(np.float32)),
             K=_renderer_K(self.map_intrinsics), T_wc=T_wc,
-            rgb_u8=rgb, depth_np=depth, dynamic_np=mask, coarse=self._coarse_view(rgb, target, mask))
+            rgb_u8=rgb, depth_np=depth, dynamic_np=mask, coarse=self._coarse_view(rgb, target, mask),
+            depth_measured=bool(kf.depth_measured))
 
     def _coarse_view(self, rgb: np.ndarray, depth_target: np.ndarray, mask: np.ndarray) -> _CoarseView | None:
         """A view's targets at `past_view_scale` of the mapping resolution (None at 1). Arguments at the mapping

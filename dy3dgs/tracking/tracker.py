@@ -72,7 +72,9 @@ class TrackResult:
     unsafe: HxW bool pixels not safely static (the mask strategy's `pose_exclude`, a superset of `mask`; the mask
     itself when the strategy gives none), always set by the tracker - what the map must not be built from either.
     depth_measured: whether `depth` observes the frame (a sensor, a depth network) rather than being read back
-    from the tracker's own map of triangulated points (`depth=map`)."""
+    from the tracker's own map of triangulated points (`depth=map`). mask_estimated: False on the first frame,
+    which has no flow yet: its `mask` and `unsafe` are then empty because nothing was estimated, not because
+    nothing moves (the pipeline hands such a keyframe to the map with the next frame's mask)."""
 
     index: int
     timestamp: float
@@ -84,6 +86,7 @@ class TrackResult:
     timings_ms: dict[str, float] = field(default_factory=dict)
     unsafe: np.ndarray | None = None
     depth_measured: bool = True
+    mask_estimated: bool = True
 
 
 @dataclass
@@ -219,7 +222,9 @@ class Tracker:
             self.initialiser.start(frame.index)
         self._prev = _Previous(frame.index, small.rgb, depth, T_wc)
         h, w = frame.shape
-        return self._result(frame, T_wc, np.zeros((h, w), bool), depth, True, False, t_start, timings)
+        result = self._result(frame, T_wc, np.zeros((h, w), bool), depth, True, False, t_start, timings)
+        result.mask_estimated = False
+        return result
 
     def _blind_frame(self, frame: Frame, small: Frame, flow: np.ndarray, t_start: float,
                      timings: dict) -> TrackResult:

@@ -124,9 +124,10 @@ def shared_overrides(runs: list[dict]) -> list[str]:
 
 
 def figure(path: Path, scene: str, seed: int, frames: int, runs: dict[str, Path], metrics: dict[str, dict],
-           views: int = 3) -> list[int]:
+           views: int = 3, setting: str = "monocular default") -> list[int]:
     """The frames with the most dynamic pixels, rendered from each loss's map at that run's estimated pose:
-    rows = frames, columns = input with mask | loss=paper | loss=uniform (static PSNR of that frame on each)."""
+    rows = frames, columns = input with mask | loss=paper | loss=uniform (static PSNR of that frame on each).
+    setting: what the runs changed from the default (their shared overrides), for the title."""
     import cv2
     import matplotlib
 
@@ -183,7 +184,7 @@ def figure(path: Path, scene: str, seed: int, frames: int, runs: dict[str, Path]
     for ax in axes.flat:
         ax.axis("off")
     p, u = metrics["paper"], metrics["uniform"]
-    fig.suptitle(f"synthetic {scene}, generator seed {seed}, {frames} frames, monocular default run: held-out "
+    fig.suptitle(f"synthetic {scene}, generator seed {seed}, {frames} frames, {setting} run: held-out "
                  f"static PSNR paper {p['psnr_static_heldout']:.2f} dB vs uniform {u['psnr_static_heldout']:.2f} dB",
                  fontsize=10)
     fig.tight_layout()
@@ -235,8 +236,10 @@ def summary(mapped: dict, tracking: dict) -> dict:
     runs = [*mapped.values(), *tracking.values()]
     commands = [" ".join(["python", "bench.py", *o]) for o in map(run_overrides, runs) if o is not None]
     frames = next(iter(mapped.values())).get("frames_in_sequence")
-    return {"what": "full runs, monocular default (estimated poses and masks), loss=paper vs loss=uniform",
-            "frames": frames, "extra_overrides": shared_overrides(list(mapped.values())), "rows": rows,
+    extra = shared_overrides(list(mapped.values()))
+    setting = ", ".join(extra) if extra else "monocular default"  # e.g. depth=sensor: the RGB-D runs
+    return {"what": f"full runs, {setting} (estimated poses and masks), loss=paper vs loss=uniform",
+            "frames": frames, "extra_overrides": extra, "rows": rows,
             "gains": gains, "figures": {}, "speed": speed, "commands": commands}
 
 
@@ -297,7 +300,8 @@ def main(argv: list[str] | None = None) -> int:
             path = out / f"{args.name}_{scene}_s{seed}.png"
             out.mkdir(parents=True, exist_ok=True)
             record["figures"][f"{scene}_s{seed}"] = {"path": path.name, "frames": figure(
-                path, scene, seed, record["frames"], folders, runs)}
+                path, scene, seed, record["frames"], folders, runs,
+                setting=", ".join(record["extra_overrides"]) or "monocular default")}
         command = " ".join(["python results/mapping/make_full_runs.py",
                             *(argv if argv is not None else sys.argv[1:])])
         print(write_summary(record, out, args.name, command))

@@ -138,3 +138,22 @@ def test_an_rgbd_run_is_scored_se3_and_also_sim3(tmp_path):
     assert metrics["ate_alignment"] == "se3"
     # Sim(3) also fits the scale, so it can only lower the error of the same trajectory
     assert 0 < metrics["ate_rmse_sim3_m"] <= metrics["ate_rmse_m"] + 1e-12
+
+
+def test_the_first_keyframe_reaches_the_map_with_the_next_frames_mask(tmp_path, monkeypatch):
+    """Frame 0 has no flow, so no mask estimate: handed over with its empty mask it would seed the people in view
+    into the static map. It must reach the mapper once, after frame 1, carrying frame 1's (non-empty) mask."""
+    from dy3dgs.mapping.mapper import Mapper
+
+    received = []
+    original = Mapper.add_keyframe
+
+    def recording(self, kf):
+        received.append((kf.index, int(kf.dynamic_mask.sum())))
+        return original(self, kf)
+
+    monkeypatch.setattr(Mapper, "add_keyframe", recording)
+    run_once(tmp_path, *FAST, "mapping.iterations=0", "depth=sensor")  # RGB-D: frame 1 has a mask at once
+    indices = [index for index, _ in received]
+    assert indices[0] == 0 and indices.count(0) == 1 and indices == sorted(indices)
+    assert received[0][1] > 0, "the first keyframe reached the map without a mask"

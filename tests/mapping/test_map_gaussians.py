@@ -188,3 +188,30 @@ def test_hidden_gaussians_are_pruned_after_a_streak_of_renders_below_the_contrib
     counts = g.prune(0.0, 1e9, 1.0, 10**6, hidden_streak=3)
     assert counts["hidden"] == 9 and len(g) == 51
     assert g.prune(0.0, 1e9, 1.0, 10**6, hidden_streak=0)["hidden"] == 0  # 0: never pruned for being hidden
+
+
+
+def test_carving_removes_what_floats_in_front_of_the_measured_wall_in_most_views_and_keeps_the_wall():
+    """A person's pixel seeded at the person's depth (its mask missed it) floats in front of the wall in the other
+    keyframes: carved. The wall's Gaussians, and one a single view sees in front (a depth outlier), stay."""
+    from dy3dgs.mapping.gaussians import Seeds
+
+    h, w = 24, 32
+    K_img = np.array([[20.0, 0, 15.5], [0, 20.0, 11.5], [0, 0, 1]])
+    static = np.zeros((h, w), bool)
+    person, wall = np.full((h, w), 1.0, np.float32), np.full((h, w), 2.0, np.float32)
+    g = _wall_map(z=2.0)
+
+    def add(z: float) -> None:
+        g.add(Seeds(means=np.array([[0.0, 0.0, z]], np.float32), radii=np.full(1, 0.05, np.float32),
+                    colors=np.full((1, 3), 0.5, np.float32), born_dynamic=np.zeros(1, bool), anchor=1))
+
+    add(1.0)                                  # the ghost
+    walls = len(g)
+    views = [(np.eye(4), static, person)] + [(np.eye(4), static, wall)] * 3
+    assert g.carve(K_img, views, depth_tolerance=0.1, ratio=0.6, min_hits=2) == 1 and len(g) == walls - 1
+    add(1.0)                                  # seen in front by one view of four: not enough to carve
+    one = [(np.eye(4), static, person)] * 3 + [(np.eye(4), static, wall)]
+    assert g.carve(K_img, one, depth_tolerance=0.1, ratio=0.6, min_hits=2) == 0
+    dynamic = np.ones((h, w), bool)           # where the mask says dynamic, nothing is judged
+    assert g.carve(K_img, [(np.eye(4), dynamic, wall)] * 3, depth_tolerance=0.1, ratio=0.6, min_hits=2) == 0
