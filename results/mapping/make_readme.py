@@ -5,7 +5,7 @@ files the experiment scripts wrote, so no figure in the README is typed by hand:
 
   GHOSTING_TABLE  ghosting*.json                (make_ghosting.py)
   TUNING_NOTE     tuning.md                     (make_tuning.py)
-  FULL_TABLE      full_runs_tuning*.json, full_runs.json   (make_full_runs.py)
+  FULL_TABLE      full_runs_tuning*.json, full_runs_low.json, full_runs.json, full_runs_rgbd.json   (make_full_runs.py)
   RASTER_NOTE     rasterizer_isa.json, bench_mapping*.json, full_runs*.json speed entries
   KEEP_UP_TABLE   keep_up.md                    (make_keep_up.py)
 
@@ -56,7 +56,9 @@ def full_table() -> str:
     for name, label in (("full_runs_tuning_low", "before: `mapping=low` (the former default), same tree"),
                         ("full_runs_tuning", "320x240 defaults without the hole fill"),
                         ("full_runs_tuning_fill", "current default (with `fill_holes_at_finish`)"),
-                        ("full_runs", "current default on the reported seeds 0-2 (at e206180, the tracker's defaults of session 23; 2026-12-25, one run at a time)")):
+                        ("full_runs_low", "before: `mapping=low` (the former default) on the reported seeds 0-2, loss=paper (at e5ca621, the tracker of session 24; 2026-12-25, one run at a time)"),
+                        ("full_runs", "current default on the reported seeds 0-2 (at 7439222: session 25's first-keyframe mask and carve, the tracker of session 24; 2026-12-25, one run at a time)"),
+                        ("full_runs_rgbd", "RGB-D (`depth=sensor`) on the reported seeds 0-2 (at 7439222; 2026-12-25, one run at a time)")):
         r = load(f"{name}.json")
         if r is None:
             parts.append(f"{label}: not measured")
@@ -92,7 +94,10 @@ def _scene_means(rows: list[dict]) -> list[str]:
     for scene in scenes:
         paper, uniform = by[(scene, "paper")], by.get((scene, "uniform"), [])
         mean_p = sum(paper) / len(paper)
-        mean_u = sum(uniform) / len(uniform) if uniform else float("nan")
+        if not uniform:  # a paper-only configuration (e.g. mapping=low, the former default)
+            out.append(f"| {scene} | {len(paper)} | {mean_p:.2f} dB | - | - |")
+            continue
+        mean_u = sum(uniform) / len(uniform)
         out.append(f"| {scene} | {len(paper)} | {mean_p:.2f} dB | {mean_u:.2f} dB | {mean_p - mean_u:+.2f} dB |")
     return out
 
