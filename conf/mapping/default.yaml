@@ -21,7 +21,8 @@ mask_dilate_px_measured_depth: 6  # ... or this many where the keyframe depth is
                               # person pixel then keeps its depth and floats as a ghost (null: as above; 6: +0.3 to
                               # +1.4 dB held-out on six RGB-D tuning runs, results/mapping/rgbd_mask_dilation_seeds.md)
 seed_dynamic: false           # also seed dynamic pixels (flagged born_dynamic, then pruned: the paper's depth = inf)
-fallback_depth_m: 2.0         # seed depth when a keyframe has no depth at all and the map renders none
+fallback_depth_m: 2.0         # seed depth at finish for a keyframe without depth where the map renders none (a run
+                              # whose map never got depth); during the run such a keyframe seeds nothing
 init_opacity: 0.8             # opacity of new Gaussians
 lr_means: 0.003               # Adam learning rates: positions (m)
 lr_log_scales: 0.01           # log-scales

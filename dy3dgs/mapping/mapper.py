@@ -118,7 +118,7 @@ class MappingSettings:
     mask_dilate_px: int = 1  # grow keyframe dynamic masks by this many mapping pixels ...
     mask_dilate_px_measured_depth: int | None = 6  # ... or this many where the keyframe's depth is measured
     seed_dynamic: bool = False  # also seed dynamic pixels, flagged born_dynamic and pruned (depth = infinity)
-    fallback_depth_m: float = 2.0  # seed depth when a keyframe has no depth at all and the map renders none
+    fallback_depth_m: float = 2.0  # seed depth at finish for a keyframe without depth where the map renders none
     init_opacity: float = 0.8  # opacity of new Gaussians
     lr_means: float = 3e-3  # Adam learning rates ...
     lr_log_scales: float = 1e-2
@@ -292,7 +292,8 @@ class Mapper:
             # fills those holes with unrefined Gaussians, one render per keyframe, no optimisation.
             with self._state_lock:
                 for view in self._views:
-                    self._seed(view, include_dynamic=False)  # no pruning follows: never seed what it would prune
+                    # no pruning follows: never seed what it would prune
+                    self._seed(view, include_dynamic=False, guess_depth=True)
                 self._publish()
         if self.cfg.carve_at_finish and self.dynamic_aware and self._views:
             self._carve()
@@ -434,7 +435,7 @@ class Mapper:
                            dynamic=torch.from_numpy(small_mask), K=_renderer_K(self.map_intrinsics.resized(w, h)))
 
     def _seed(self, view: _MappingView, include_dynamic: bool | None = None,
-              measure_contribution: bool = False) -> None:
+              measure_contribution: bool = False, guess_depth: bool = False) -> None:
         """Add Gaussians where the map does not explain the keyframe yet: low rendered alpha, or a keyframe
         surface clearly in front of the rendered one (something new appeared). include_dynamic: seed (and flag)
         dynamic pixels too; None = `seed_dynamic`. measure_contribution: the render that decides this also books
@@ -449,8 +450,13 @@ class Mapper:
         if len(self.gaussians):
             rendered = self._render_contribution(view) if measure_contribution else self._render_live(view)
         if (depth > 0).mean() < 0.01:
-            # no depth at all (a monocular start): use the map's own depth, else a fronto-parallel guess
+            # no depth at all (a monocular start: the tracker has no map yet): use the map's own depth; with no map
+            # either, seed nothing while the run goes on (a fronto-parallel guess made a 2 m plane of the whole
+            # first keyframe, a share of the map's budget in the wrong place); the hole fill at finish seeds it
+            # from the map, or from the guess when no keyframe ever had depth (`guess_depth`)
             map_depth = rendered[1] if rendered is not None else np.zeros_like(depth)
+            if not (map_depth > 0).any() and not guess_depth:
+                return
             depth = np.where(map_depth > 0, map_depth, self.cfg.fallback_depth_m).astype(np.float32)
         where = None
         if rendered is not None:

@@ -455,3 +455,22 @@ def test_past_views_at_full_scale_share_one_call_with_the_window_views(renderer)
 def test_past_view_scale_must_be_a_fraction():
     with pytest.raises(Exception, match="past_view_scale"):
         Mapper(scene.intrinsics(), None, registry.build("loss", "paper"), **{**SMALL, "past_view_scale": 1.5})
+
+
+def test_a_keyframe_without_depth_seeds_nothing_until_the_map_has_depth(renderer):
+    """A monocular start (no depth, no map yet): seeding it at the fallback depth made a fronto-parallel plane of
+    the whole keyframe. It is kept as a view only; the next keyframe with depth seeds the map, and at finish the
+    hole fill seeds what is left (from the fallback only when no keyframe ever had depth)."""
+    first, second = scene.keyframes(2)
+    first.depth = np.zeros_like(first.depth)
+    mapper = _mapper(renderer, fill_holes_at_finish=False)
+    mapper.add_keyframe(first)
+    assert len(mapper.gaussians) == 0
+    mapper.add_keyframe(second)
+    assert len(mapper.gaussians) > 0 and bool(torch.all(mapper.gaussians.anchor == second.index))
+    blind = _mapper(renderer)                 # no keyframe ever has depth: the fill's guess still maps something
+    only, = scene.keyframes(1)
+    only.depth = np.zeros_like(only.depth)
+    blind.add_keyframe(only)
+    assert len(blind.gaussians) == 0
+    assert blind.finish().gaussians > 0
