@@ -21,7 +21,7 @@ import torch
 from dy3dgs import registry
 from dy3dgs.data.synthetic import write_sequence
 from dy3dgs.data.tum import TumSequence
-from dy3dgs.eval.map_gates import mapping_defaults
+from dy3dgs.eval.map_gates import mapping_defaults, pose_lookup
 from dy3dgs.mapping.mapper import Keyframe, Mapper
 from dy3dgs.report.records import provenance, write_json_atomic
 
@@ -49,11 +49,11 @@ def keyframes():
     cache = Path(os.environ.get("DY3DGS_CACHE", "~/.cache/dy3dgs")).expanduser()
     sequence = TumSequence(str(write_sequence(cache, "walking", "tum", frames=FRAMES, seed=0)), resize=[320, 240])
     gt = sequence.ground_truth()
+    pose_at = pose_lookup(gt.trajectory)
     out = []
     for i in range(0, len(sequence), KEYFRAME_EVERY):
         f = sequence.frame(i)
-        pose = gt.trajectory.poses[int(np.argmin(np.abs(gt.trajectory.timestamps - f.timestamp)))]
-        out.append(Keyframe(i, f.timestamp, f.rgb, f.depth, gt.mask_for(i), pose))
+        out.append(Keyframe(i, f.timestamp, f.rgb, f.depth, gt.mask_for(i), pose_at(f.timestamp)))
     return sequence.intrinsics, out
 
 

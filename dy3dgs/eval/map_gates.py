@@ -21,6 +21,7 @@ tests/mapping/test_mapping_gates.py runs the same measurements (conf is read the
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
 from dataclasses import dataclass
@@ -132,8 +133,6 @@ class MapGateRunner:
     paper runs of a PSNR gate on the same sequence. `cache`: where generated sequences live."""
 
     def __init__(self, section: dict, cache: Path | None = None, **mapping) -> None:
-        import os
-
         self.frames = int(section["frames"])
         self.keyframe_every = int(section["keyframe_every"])
         self.size = list(section.get("resolution", [320, 240]))

@@ -16,7 +16,7 @@ SEEDS = list(SECTION["seeds"])
 
 
 @pytest.fixture(scope="module")
-def runner(tmp_path_factory) -> map_gates.MapGateRunner:
+def runner() -> map_gates.MapGateRunner:
     """One runner for the module: the gain gate reuses the PSNR gate's loss=paper runs."""
     return map_gates.MapGateRunner(SECTION)
 
