@@ -21,11 +21,16 @@ WIDTH, HEIGHT, GAUSSIANS = 320, 240, 20_000
 ROUNDS = {"torch": 2, "cpu": 10}  # the torch reference takes seconds per step
 
 
-def fwd_bwd_step(renderer, width: int = WIDTH, height: int = HEIGHT, gaussians: int = GAUSSIANS, cameras: int = 1):
+def fwd_bwd_step(renderer, width: int = WIDTH, height: int = HEIGHT, gaussians: int = GAUSSIANS, cameras: int = 1,
+                 scene=None):
     """The timed step: `renderer` forward (RGB+D) and backward of the L1 loss to a fixed random target image, on
-    `random_scene(gaussians, width, height, cameras, pixel_size=(0.5, 3.0), seed=0)`. -> the step, a callable that
-    returns its rendered images (detached). results/mapping/make_rasterizer_isa.py times it too."""
-    scene = random_scene(gaussians, width, height, cameras=cameras, pixel_size=(0.5, 3.0), seed=0).requires_grad_()
+    `scene` (a GaussianScene; None: `random_scene(gaussians, width, height, cameras, pixel_size=(0.5, 3.0),
+    seed=0)`). -> the step, a callable that returns its rendered images (detached).
+    results/mapping/make_rasterizer_isa.py times it too."""
+    if scene is None:
+        scene = random_scene(gaussians, width, height, cameras=cameras, pixel_size=(0.5, 3.0), seed=0)
+    scene = scene.requires_grad_()
+    cameras, height, width = scene.viewmats.shape[0], scene.height, scene.width
     target = torch.rand(cameras, height, width, 4, generator=torch.Generator().manual_seed(1))
 
     def step():

@@ -89,7 +89,8 @@ class BinnedView:
         """The compiled forward pass of this view at transmittance floor `t_min` -> (out (H*W, 4), alphas,
         t_final, last blended entry per pixel)."""
         return ops.rasterize_forward(self.means2d, self.conics, self.opacities, self.features, None, self.ids,
-                                     self.offsets, 1, self.height, self.width, TILE, ALPHA_MAX, ALPHA_MIN, t_min, 1)
+                                     self.offsets, 1, self.height, self.width, TILE, ALPHA_MAX, ALPHA_MIN, t_min,
+                                     1)[:4]
 
     def tile_of_pixel(self) -> np.ndarray:
         """(H, W) index of each pixel's tile."""

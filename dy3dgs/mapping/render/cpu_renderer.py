@@ -34,7 +34,9 @@ SOURCE = Path(__file__).resolve().parent / "csrc" / "rasterize.cpp"
 # -O3 without -march=native (the build cache may be shared with other CPUs) and without -ffast-math (it changes
 # exp/compare rounding enough to break agreement with the torch reference). -fno-trapping-math changes no result
 # (floating-point exceptions never trap in torch's environment); it lets the blending loops' selects vectorise.
-CFLAGS = ["-O3", "-fopenmp", "-fno-trapping-math"]
+# -Wno-psabi: the float64 lane type (8 doubles) is passed between inlined functions of one file, whose ABI no
+# caller outside sees; GCC's note that its calling convention differs without AVX-512 is noise here.
+CFLAGS = ["-O3", "-fopenmp", "-fno-trapping-math", "-Wno-psabi"]
 
 
 def isa_flags() -> tuple[str, list[str]]:
@@ -177,7 +179,9 @@ class _Rasterize(torch.autograd.Function):
         ops = load_kernel()
         cameras, height, width, tile_size = shape
         inputs = [t.contiguous() for t in (means2d, conics, opacities, features)]
-        image, alphas, t_final, last = ops.rasterize_forward(
+        # records and cells: the per-Gaussian ellipses and the tiles' per-row lists the forward pass built, which
+        # the backward pass walks again instead of rebuilding them
+        image, alphas, t_final, last, records, cells, cell_offsets = ops.rasterize_forward(
             *inputs, backgrounds, gaussian_ids, tile_offsets, cameras, height, width, tile_size,
             ALPHA_MAX, ALPHA_MIN, TRANSMITTANCE_MIN, threads,
         )
@@ -185,13 +189,15 @@ class _Rasterize(torch.autograd.Function):
         ctx.shape = shape
         ctx.threads = threads
         ctx.has_background = backgrounds is not None
-        saved = [*inputs, gaussian_ids, tile_offsets, t_final, last]
+        ctx.mark_non_differentiable(records, cells, cell_offsets)
+        saved = [*inputs, gaussian_ids, tile_offsets, t_final, last, records, cells, cell_offsets]
         ctx.save_for_backward(*saved, *([backgrounds] if backgrounds is not None else []))
         return image, alphas
 
     @staticmethod
     def backward(ctx, grad_image, grad_alphas):
-        means2d, conics, opacities, features, gaussian_ids, tile_offsets, t_final, last, *rest = ctx.saved_tensors
+        (means2d, conics, opacities, features, gaussian_ids, tile_offsets, t_final, last, records, cells, cell_offsets,
+         *rest) = ctx.saved_tensors
         backgrounds = rest[0] if ctx.has_background else None
         cameras, height, width, tile_size = ctx.shape
         if grad_image is None:
@@ -199,8 +205,8 @@ class _Rasterize(torch.autograd.Function):
         if grad_alphas is None:
             grad_alphas = means2d.new_zeros(cameras, height, width, 1)
         g_means, g_conics, g_opacities, g_features = ctx.ops.rasterize_backward(
-            means2d, conics, opacities, features, backgrounds, gaussian_ids, tile_offsets, t_final, last,
-            grad_image.contiguous(), grad_alphas.reshape(cameras, height, width).contiguous(),
+            means2d, conics, opacities, features, backgrounds, gaussian_ids, tile_offsets, t_final, last, records,
+            cells, cell_offsets, grad_image.contiguous(), grad_alphas.reshape(cameras, height, width).contiguous(),
             cameras, height, width, tile_size, ALPHA_MAX, ALPHA_MIN, TRANSMITTANCE_MIN, ctx.threads,
         )
         return g_means, g_conics, g_opacities, g_features, None, None, None, None, None

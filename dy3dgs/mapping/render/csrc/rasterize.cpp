@@ -5,19 +5,19 @@
 // tile's depth-sorted list, alpha = min(alpha_max, o exp(-sigma)), skip sigma < 0 or alpha < alpha_min, stop
 // before the Gaussian that takes T below t_min. Outputs are blended features (colours and/or depth) and T_final.
 //
-// Work is split by tile (one OpenMP task each, dynamically scheduled because list lengths vary a lot). Inside a
-// tile the loop runs Gaussian by Gaussian over only the rows of its alpha >= alpha_min ellipse (see Footprint);
-// in a full-width tile each such row is blended in fixed blocks of 8 lanes (one AVX2 vector) with selects instead
-// of branches, so the compiler vectorises it (blend_row / unblend_row with a fixed width): the whole 16-pixel row,
-// or the one block the ellipse's bounding box (forward) or the row's chord (backward) reaches; in a narrower edge
-// tile only the chord of the ellipse in each row is visited.
-// Pixels outside the ellipse would be rejected by the alpha test anyway, so the result is that of gsplat's
-// per-pixel loop, but a small Gaussian costs a few rows instead of the whole tile.
+// Work is split by tile (one OpenMP task each, dynamically scheduled because list lengths vary a lot). Each Gaussian
+// is first gathered into one Record (its ellipse of alpha >= alpha_min, colours, opacity: one cache line in float).
+// A tile is then cut into cells of 8 pixels of one row (one AVX2 vector, Lanes); a cell's list holds, in depth
+// order, the tile-list entries whose ellipse chord reaches those pixels (TileCells, Footprint), and each cell is
+// blended over its list with its 8 pixels' state in registers: front to back in the forward pass, back to front in
+// the backward pass, which reuses the forward pass's records and cells instead of building them again.
+// Pixels outside an ellipse would be rejected by the alpha test anyway, so the result is that of gsplat's per-pixel
+// loop, but a small Gaussian costs the few cells it covers instead of the whole tile.
 //
 // Backward is the standard reverse pass: T is recovered by dividing out each alpha, and the colour "behind"
 // each Gaussian is accumulated as a scalar dot product with the pixel's output gradient. Each (tile, Gaussian)
-// intersection accumulates its gradients in its own slot, and slots are summed per Gaussian afterwards: no
-// atomics, and results that do not depend on the number of threads.
+// intersection accumulates its gradients in its own slot (lane-wise over the tile's cells, then over lanes), and
+// slots are summed per Gaussian afterwards: no atomics, and results that do not depend on the number of threads.
 //
 // The projection repeats base.project_gaussians in double precision (one Gaussian per iteration, all cameras), and
 // the binning produces exactly base.bin_gaussians' lists (stable depth order, then counting sort by tile).
@@ -53,11 +53,7 @@ struct Params {
   double alpha_max, alpha_min, t_min;
 };
 
-// Where in a tile a Gaussian can reach alpha >= alpha_min, i.e. sigma <= sigma_max = ln(opacity / alpha_min):
-// the rows of that ellipse's bounding box and, per row, the columns of its chord, computed in double for the
-// slightly larger ellipse sigma <= sigma_max + kChordMargin. A pixel outside it has sigma above sigma_max by more
-// than float rounding could hide, so the per-pixel test would reject it anyway: visiting only the chord gives the
-// per-pixel loop's result. `sigma_cut` lets a pixel skip the rest of the test when sigma alone rejects it.
+// How far beyond sigma_max the chords reach (see Footprint).
 constexpr double kChordMargin = 0.05;
 
 // floor / ceil of a double known to lie within int64 range: plain conversions (std::floor is a libm call on
@@ -71,27 +67,165 @@ inline int64_t ceil_to_int(double v) {
   return i + (v > static_cast<double>(i));
 }
 
+// Eight pixels of a tile row as one value (GCC/Clang vector extensions): one AVX2 register for float, or two SSE2
+// ones in the baseline build. Arithmetic is lane-wise IEEE: each lane computes what a per-pixel loop computes.
+constexpr int kBlock = 8;
+template <typename scalar_t>
+struct LaneTypes;
+template <>
+struct LaneTypes<float> {
+  typedef float V __attribute__((vector_size(kBlock * sizeof(float))));
+  typedef int32_t I __attribute__((vector_size(kBlock * sizeof(int32_t))));
+};
+template <>
+struct LaneTypes<double> {
+  typedef double V __attribute__((vector_size(kBlock * sizeof(double))));
+  typedef int64_t I __attribute__((vector_size(kBlock * sizeof(int64_t))));
+};
+template <typename scalar_t>
+using Lanes = typename LaneTypes<scalar_t>::V;
+// A comparison's result on Lanes: a signed integer per lane (-1 true, 0 false) of the same width.
+template <typename scalar_t>
+using LaneInts = typename LaneTypes<scalar_t>::I;
+
+template <typename V>
+inline V load_lanes(const void* from) {
+  V v;
+  std::memcpy(&v, from, sizeof(v));
+  return v;
+}
+
+template <typename V>
+inline void store_lanes(void* to, const V& v) {
+  std::memcpy(to, &v, sizeof(v));
+}
+
+template <typename scalar_t>
+inline Lanes<scalar_t> splat_lanes(scalar_t v) {
+  return Lanes<scalar_t>{} + v;
+}
+
+template <typename I>
+inline bool all_lanes_set(const I& m) {
+  bool all = true;
+  for (int j = 0; j < kBlock; ++j) all &= m[j] != 0;
+  return all;
+}
+
+// exp(x) for x <= 0 in plain arithmetic, lane-wise (glibc's expf does not vectorise without -ffast-math).
+// Cephes' expf: x = n ln2 + r, a polynomial for e^r, 2^n from the exponent bits; within 2 ulp of std::exp for
+// x in [-87, 0], far below the 1e-5 the backends must agree to. Outside that range the value is meaningless
+// (clamped exponent, no overflow traps), which is fine here: callers only use it after the sigma checks.
+__attribute__((always_inline)) inline Lanes<float> exp_nonpositive(Lanes<float> x) {
+  typedef LaneInts<float> I;
+  const Lanes<float> n = (x * 1.44269504088896341f + 12582912.0f) - 12582912.0f;  // round to nearest
+  const Lanes<float> r = (x - n * 0.693359375f) + n * 2.12194440e-4f;
+  const Lanes<float> z = r * r;
+  Lanes<float> y = r * 1.9875691500e-4f + 1.3981999507e-3f;
+  y = y * r + 8.3334519073e-3f;
+  y = y * r + 4.1665795894e-2f;
+  y = y * r + 1.6666665459e-1f;
+  y = y * r + 5.0000001201e-1f;
+  y = y * z + r + 1.0f;
+  I exponent = __builtin_convertvector(n, I);
+  const I low = I{} - 126, high = I{} + 127;
+  exponent = exponent < low ? low : exponent;
+  exponent = exponent > high ? high : exponent;
+  const I bits = (exponent + 127) << 23;
+  return y * load_lanes<Lanes<float>>(&bits);
+}
+// float64 (the agreement tests' dtype): the library exp, lane by lane.
+inline Lanes<double> exp_nonpositive(Lanes<double> x) {
+  for (int j = 0; j < kBlock; ++j) x[j] = std::exp(x[j]);
+  return x;
+}
+
+constexpr int kPlanes = 4;  // per-pixel feature planes in the lane loops (features padded with zeros to 4)
+constexpr int kMaxBlocks = (kMaxTile + kBlock - 1) / kBlock;  // blocks per tile row
+constexpr int kMaxCells = kMaxTile * kMaxBlocks;             // (row, block) cells per tile
+constexpr int kPrefetch = 16;  // tile-list entries read ahead (TileCells::build)
+
+// What the blending needs of one projected Gaussian, gathered once per call into one record (64 bytes in float: one
+// cache line), because tile lists visit Gaussians in depth order, scattered over the input arrays. The alpha >=
+// alpha_min ellipse is here too: it does not depend on the tile (a log and two square roots per Gaussian instead of
+// per tile-list entry).
+enum RecordKind : int32_t { kNever = 0, kEllipse = 1, kEveryPixel = 2 };
+
+template <typename scalar_t>
+struct alignas(16 * sizeof(scalar_t)) Record {
+  scalar_t mx, my, a, b, c, opacity;
+  scalar_t sigma_cut;  // sigma_max + 1e-3, sigma_max = ln(opacity / alpha_min): the lanes' first rejection test
+  scalar_t feature[kPlanes];  // zero-padded
+  scalar_t half_width, half_height;  // of the chord ellipse's bounding box around (mx, my), px
+  scalar_t inv_a, two_a_sigma;       // for its chords (Footprint::row)
+  int32_t kind;  // kNever: opacity < alpha_min; kEveryPixel: not an ellipse, every pixel is tested in full
+};
+
+template <typename scalar_t>
+Record<scalar_t> record_of(const scalar_t* mean, const scalar_t* conic, scalar_t opacity, const scalar_t* feature,
+                           int F, const Params& p) {
+  Record<scalar_t> r{};
+  r.mx = mean[0], r.my = mean[1], r.a = conic[0], r.b = conic[1], r.c = conic[2], r.opacity = opacity;
+  for (int f = 0; f < kPlanes; ++f) r.feature[f] = f < F ? feature[f] : scalar_t(0);
+  if (!(static_cast<double>(opacity) >= p.alpha_min)) return r;  // kNever (NaN too)
+  const double sigma_max = std::log(static_cast<double>(opacity) / p.alpha_min);
+  const double sigma_chord = sigma_max + kChordMargin;
+  const double a = conic[0], b = conic[1], c = conic[2];
+  const double det = a * c - b * b;
+  if (!(det > 0.0 && a > 0.0 && c > 0.0)) {
+    r.kind = kEveryPixel;
+    r.sigma_cut = std::numeric_limits<scalar_t>::infinity();
+    return r;
+  }
+  r.kind = kEllipse;
+  r.sigma_cut = static_cast<scalar_t>(sigma_max + 1e-3);
+  r.inv_a = static_cast<scalar_t>(1.0 / a);
+  r.two_a_sigma = static_cast<scalar_t>(2.0 * a * sigma_chord);
+  // The ellipse spans +-sqrt(2 sigma_chord cov_yy) in y around my and +-sqrt(2 sigma_chord cov_xx) in x around mx,
+  // cov = conic^-1 (cov_yy = a / det, cov_xx = c / det).
+  r.half_height = static_cast<scalar_t>(std::sqrt(2.0 * sigma_chord * a / det));
+  r.half_width = static_cast<scalar_t>(std::sqrt(2.0 * sigma_chord * c / det));
+  return r;
+}
+
+// Every Gaussian's Record into `out` (G of them), in parallel.
+template <typename scalar_t>
+void records_of(const scalar_t* means2d, const scalar_t* conics, const scalar_t* opacities,
+                const scalar_t* features, int F, int64_t G, const Params& p, int threads, Record<scalar_t>* out) {
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (int64_t g = 0; g < G; ++g) {
+    out[g] = record_of(means2d + 2 * g, conics + 3 * g, opacities[g], features + F * g, F, p);
+  }
+}
+
+// Where in a tile a Gaussian can reach alpha >= alpha_min, i.e. sigma <= sigma_max = ln(opacity / alpha_min):
+// the rows of that ellipse's bounding box and, per row, the columns of its chord, computed for the slightly larger
+// ellipse sigma <= sigma_max + kChordMargin. A pixel outside it has sigma above sigma_max by more than float
+// rounding could hide, so the per-pixel test would reject it anyway: visiting only the chord gives the per-pixel
+// loop's result. The lanes' sigma_cut (sigma_max + 1e-3) lets a pixel skip the rest of the test when sigma alone
+// rejects it.
+template <typename scalar_t>
 struct Footprint {
-  int64_t y_lo, y_hi;
-  int64_t x_lo, x_hi;  // columns of the ellipse's bounding box within the tile (the whole tile width if no ellipse)
-  double mx, my, b_over_a, inv_a, neg_det, two_a_sigma;
-  bool ellipse;
+  const Record<scalar_t>* r;
+  int64_t y_lo, y_hi;  // rows of the bounding box within the tile
+  int64_t x_lo, x_hi;  // columns of the bounding box within the tile (the whole tile width if no ellipse)
   int64_t x0, x1;
 
   // Column range [*lo, *hi) of row y within the tile; empty when *lo >= *hi.
   void row(int64_t y, int64_t* lo, int64_t* hi) const {
     *lo = x0, *hi = x1;
-    if (!ellipse) return;
+    if (r->kind != kEllipse) return;
     // 0.5 a dx^2 + b dy dx + 0.5 c dy^2 <= sigma_chord with dx = mx - px, dy = my - py, pixel centre px = x + 0.5:
     // px in [mx + (b dy -+ sqrt(disc)) / a], disc = b^2 dy^2 - a (c dy^2 - 2 sigma_chord) = 2 a sigma - det dy^2.
-    const double dy = my - (static_cast<double>(y) + 0.5);
-    const double disc = neg_det * dy * dy + two_a_sigma;
+    const double a = r->a, b = r->b, c = r->c, inv_a = r->inv_a;
+    const double dy = r->my - (static_cast<double>(y) + 0.5);
+    const double disc = (b * b - a * c) * dy * dy + static_cast<double>(r->two_a_sigma);
     if (disc < 0.0) {
       *hi = *lo;
       return;
     }
     const double half = std::sqrt(disc) * inv_a;
-    const double centre = mx - 0.5 + b_over_a * dy;  // integer x = px - 0.5
+    const double centre = r->mx - 0.5 + b * inv_a * dy;  // integer x = px - 0.5
     const double left = std::max<double>(x0 - 1, std::min<double>(x1 + 1, centre - half));
     const double right = std::max<double>(x0 - 1, std::min<double>(x1 + 1, centre + half));
     *lo = std::max<int64_t>(x0, ceil_to_int(left));
@@ -99,194 +233,175 @@ struct Footprint {
   }
 };
 
+// The footprint of Gaussian `r` in tile [x0, x1) x [y0, y1); false when it cannot reach the tile.
 template <typename scalar_t>
-bool footprint(const scalar_t* mean, const scalar_t* conic, scalar_t opacity, const Params& p, int64_t x0,
-               int64_t y0, int64_t x1, int64_t y1, Footprint* fp, scalar_t* sigma_cut) {
-  if (!(static_cast<double>(opacity) >= p.alpha_min)) return false;
-  const double sigma_max = std::log(static_cast<double>(opacity) / p.alpha_min);
-  const double sigma_chord = sigma_max + kChordMargin;
-  const double a = conic[0], b = conic[1], c = conic[2];
-  const double det = a * c - b * b;
-  fp->mx = mean[0], fp->my = mean[1];
-  fp->x0 = x0, fp->x1 = x1, fp->y_lo = y0, fp->y_hi = y1;
-  fp->ellipse = det > 0.0 && a > 0.0 && c > 0.0;
-  fp->x_lo = x0, fp->x_hi = x1;
-  if (!fp->ellipse) {  // not an ellipse: every pixel of the tile is tested in full
-    *sigma_cut = std::numeric_limits<scalar_t>::infinity();
-    return true;
-  }
-  fp->inv_a = 1.0 / a;
-  fp->b_over_a = b / a;
-  fp->neg_det = -det;
-  fp->two_a_sigma = 2.0 * a * sigma_chord;
-  *sigma_cut = static_cast<scalar_t>(sigma_max + 1e-3);
-  // The ellipse spans +-sqrt(2 sigma_chord cov_yy) in y around my, cov = conic^-1 (cov_yy = a / det).
-  const double ey = std::sqrt(2.0 * sigma_chord * a / det);
-  const double top = std::max<double>(y0 - 1, std::min<double>(y1 + 1, fp->my - ey - 0.5));
-  const double bottom = std::max<double>(y0 - 1, std::min<double>(y1 + 1, fp->my + ey - 0.5));
+inline bool footprint(const Record<scalar_t>& r, int64_t x0, int64_t y0, int64_t x1, int64_t y1,
+                      Footprint<scalar_t>* fp) {
+  if (r.kind == kNever) return false;
+  fp->r = &r;
+  fp->x0 = x0, fp->x1 = x1, fp->y_lo = y0, fp->y_hi = y1, fp->x_lo = x0, fp->x_hi = x1;
+  if (r.kind == kEveryPixel) return true;
+  const double top = std::max<double>(y0 - 1, std::min<double>(y1 + 1, r.my - r.half_height - 0.5));
+  const double bottom = std::max<double>(y0 - 1, std::min<double>(y1 + 1, r.my + r.half_height - 0.5));
   fp->y_lo = std::max<int64_t>(y0, ceil_to_int(top));
   fp->y_hi = std::min<int64_t>(y1, floor_to_int(bottom) + 1);
-  // ... and +-sqrt(2 sigma_chord cov_xx) in x around mx (cov_xx = c / det): the columns any row's chord can reach
-  const double ex = std::sqrt(2.0 * sigma_chord * c / det);
-  const double left = std::max<double>(x0 - 1, std::min<double>(x1 + 1, fp->mx - ex - 0.5));
-  const double right = std::max<double>(x0 - 1, std::min<double>(x1 + 1, fp->mx + ex - 0.5));
+  const double left = std::max<double>(x0 - 1, std::min<double>(x1 + 1, r.mx - r.half_width - 0.5));
+  const double right = std::max<double>(x0 - 1, std::min<double>(x1 + 1, r.mx + r.half_width - 0.5));
   fp->x_lo = std::max<int64_t>(x0, ceil_to_int(left));
   fp->x_hi = std::min<int64_t>(x1, floor_to_int(right) + 1);
   return fp->y_lo < fp->y_hi && fp->x_lo < fp->x_hi;
 }
 
-// exp(x) in plain arithmetic, so that a loop of them vectorises (glibc's expf only does under -ffast-math).
-// Cephes' expf: x = n ln2 + r, a polynomial for e^r, 2^n from the exponent bits; within 2 ulp of std::exp for
-// x in [-87, 0], far below the 1e-5 the backends must agree to. Outside that range the value is meaningless
-// (clamped exponent, no overflow traps), which is fine here: callers only use it after the sigma checks.
-__attribute__((always_inline)) inline float exp_nonpositive(float x) {
-  const float n = (x * 1.44269504088896341f + 12582912.0f) - 12582912.0f;  // round to nearest
-  const float r = (x - n * 0.693359375f) + n * 2.12194440e-4f;
-  const float z = r * r;
-  float y = 1.9875691500e-4f;
-  y = y * r + 1.3981999507e-3f;
-  y = y * r + 8.3334519073e-3f;
-  y = y * r + 4.1665795894e-2f;
-  y = y * r + 1.6666665459e-1f;
-  y = y * r + 5.0000001201e-1f;
-  y = y * z + r + 1.0f;
-  int32_t exponent = static_cast<int32_t>(n);  // integer clamps vectorise where float ones do not (NaN rules)
-  exponent = exponent < -126 ? -126 : exponent;
-  exponent = exponent > 127 ? 127 : exponent;
-  const int32_t bits = (exponent + 127) << 23;
-  float scale;
-  std::memcpy(&scale, &bits, sizeof(scale));
-  return y * scale;
-}
-inline double exp_nonpositive(double x) { return std::exp(x); }
+// A tile's work, cell by cell. A cell is kBlock pixels of one tile row; its list holds the tile-list entries whose
+// ellipse reaches those pixels, in list (depth) order. Each cell is then blended with its pixels' state in
+// registers over its whole list. Blending Gaussian by Gaussian instead kept that state in memory, and each Gaussian
+// waited on the previous one's stores to the same pixels (results/mapping/rasterizer_cells.json). A pixel outside
+// an entry's chord would be rejected by the alpha test anyway (see Footprint), so the lists give the per-pixel
+// loop's result. One per thread, reused over tiles.
+template <typename scalar_t>
+struct TileCells {
+  std::vector<const Record<scalar_t>*> splats;  // the entries that reach the tile, in list order
+  std::vector<int32_t> positions;               // ... their list positions relative to the tile's first entry
+  std::vector<int32_t> cell_items[kMaxCells];   // per cell: indices into splats, increasing
+  int blocks = 0;                               // blocks per tile row
 
-constexpr int kPlanes = 4;  // per-pixel feature planes in the row loops (features padded with zeros to 4)
-constexpr int kRowWidth = 16;  // the tile width the fixed-width row loop is compiled for (base.TILE_SIZE)
-constexpr int kBlock = 8;      // a full tile row is visited in blocks of this many lanes (one AVX2 vector)
-
-// The blocks [*first, *last] of kBlock lanes that cover columns [lo, hi) of a full-width tile starting at x0:
-// a Gaussian a few pixels wide then costs one vector iteration per row instead of a whole tile row.
-inline void covering_blocks(int64_t lo, int64_t hi, int64_t x0, int* first, int* last) {
-  *first = static_cast<int>((lo - x0) / kBlock);
-  *last = static_cast<int>((hi - 1 - x0) / kBlock);
-}
-
-// The blending rules for one row segment of one Gaussian: pixels j = 0..n-1 at x = x_lo + j, whose state arrays
-// (T, acc planes, stop, done) start at the segment's first pixel. Written as selects, not branches, so that the
-// loop vectorises; it computes what the per-pixel loop of gsplat computes. Returns how many pixels stopped.
-//
-// W > 0 fixes the segment at W pixels at compile time (n is then ignored): the forward pass blends a whole tile
-// row that way instead of the row's chord. A chord is a few pixels wide, too short for the vector loop (it runs in
-// the scalar remainder), and finding it costs a square root per row; a fixed W runs as W / lanes full vector
-// iterations. The result is still the per-pixel loop's: a pixel outside the chord has sigma > sigma_max +
-// kChordMargin > sigma_cut, so its lane's own test rejects it (same images, faster forward:
-// results/mapping/rasterizer_rows.json).
-template <int W = 0, typename scalar_t>
-inline int blend_row(const scalar_t* mean, const scalar_t* conic, scalar_t opacity, const scalar_t* feature4,
-                     scalar_t dy, int64_t x_lo, int n, scalar_t sigma_cut, const Params& p, int32_t position,
-                     scalar_t* __restrict T, scalar_t* __restrict acc, int32_t* __restrict stop,
-                     int32_t* __restrict done) {
-  const int count = W > 0 ? W : n;
-  const scalar_t a = conic[0], b = conic[1], c = conic[2], mx = mean[0];
-  const scalar_t alpha_max = p.alpha_max, alpha_min = p.alpha_min, t_min = p.t_min;
-  const scalar_t f0 = feature4[0], f1 = feature4[1], f2 = feature4[2], f3 = feature4[3];
-  const scalar_t x_first = static_cast<scalar_t>(x_lo);  // + j below is exact: pixel indices are small integers
-  int halted = 0;
-#pragma omp simd reduction(+ : halted)
-  for (int j = 0; j < count; ++j) {
-    const scalar_t dx = mx - ((x_first + scalar_t(j)) + scalar_t(0.5));
-    const scalar_t sigma = scalar_t(0.5) * (a * dx * dx + c * dy * dy) + b * dx * dy;
-    scalar_t alpha = opacity * exp_nonpositive(-sigma);
-    alpha = alpha > alpha_max ? alpha_max : alpha;
-    const scalar_t t = T[j];
-    const scalar_t next_t = t * (1 - alpha);
-    const bool use = (done[j] == 0) & (sigma >= 0) & (sigma <= sigma_cut) & (alpha >= alpha_min);
-    const bool halt = use & (next_t < t_min);
-    const bool add = use & !halt;
-    const scalar_t w = add ? alpha * t : scalar_t(0);
-    acc[j] += w * f0;
-    acc[kMaxPixels + j] += w * f1;
-    acc[2 * kMaxPixels + j] += w * f2;
-    acc[3 * kMaxPixels + j] += w * f3;
-    T[j] = add ? next_t : t;
-    stop[j] = add ? position + 1 : stop[j];
-    done[j] |= static_cast<int32_t>(halt);
-    halted += static_cast<int>(halt);
+  // The cells of tile [x0, x1) x [y0, y1) for entries [begin, end) of the tile list (`records` per Gaussian).
+  void build(const Record<scalar_t>* records, const int64_t* ids, int64_t begin, int64_t end, int64_t x0,
+             int64_t y0, int64_t x1, int64_t y1) {
+    blocks = static_cast<int>((x1 - x0 + kBlock - 1) / kBlock);
+    splats.clear();
+    positions.clear();
+    for (int c = 0; c < kMaxCells; ++c) cell_items[c].clear();
+    for (int64_t k = begin; k < end; ++k) {
+      if (k + kPrefetch < end) __builtin_prefetch(records + ids[k + kPrefetch]);  // scattered: fetch ahead
+      const Record<scalar_t>& r = records[ids[k]];
+      Footprint<scalar_t> fp;
+      if (!footprint(r, x0, y0, x1, y1, &fp)) continue;
+      const int32_t index = static_cast<int32_t>(splats.size());
+      splats.push_back(&r);
+      positions.push_back(static_cast<int32_t>(k - begin));
+      const int box_first = static_cast<int>((fp.x_lo - x0) / kBlock);
+      const int box_last = static_cast<int>((fp.x_hi - 1 - x0) / kBlock);
+      for (int64_t y = fp.y_lo; y < fp.y_hi; ++y) {
+        int first = box_first, last = box_last;
+        if (first != last) {  // only a box wider than one block needs the row's chord (a square root)
+          int64_t lo, hi;
+          fp.row(y, &lo, &hi);
+          if (lo >= hi) continue;
+          first = static_cast<int>((lo - x0) / kBlock), last = static_cast<int>((hi - 1 - x0) / kBlock);
+        }
+        std::vector<int32_t>* cell = cell_items + (y - y0) * blocks;
+        for (int block = first; block <= last; ++block) cell[block].push_back(index);
+      }
+    }
   }
-  return halted;
+
+  // The cells of `rows` tile rows, flat, for the backward pass (CellsView): [splat count, cell count, positions
+  // of the splats, item count per cell (row-major), the items of every cell in turn].
+  void serialize(int64_t rows, std::vector<int32_t>* out) const {
+    const int n_cells = static_cast<int>(rows) * blocks;
+    size_t n_items = 0;
+    for (int c = 0; c < n_cells; ++c) n_items += cell_items[c].size();
+    out->clear();
+    out->reserve(2 + positions.size() + n_cells + n_items);
+    out->push_back(static_cast<int32_t>(positions.size()));
+    out->push_back(n_cells);
+    out->insert(out->end(), positions.begin(), positions.end());
+    for (int c = 0; c < n_cells; ++c) out->push_back(static_cast<int32_t>(cell_items[c].size()));
+    for (int c = 0; c < n_cells; ++c) out->insert(out->end(), cell_items[c].begin(), cell_items[c].end());
+  }
+};
+
+// One tile's serialized cells (TileCells::serialize), read in place.
+struct CellsView {
+  int32_t n_splats, n_cells;
+  const int32_t* positions;  // n_splats
+  const int32_t* counts;     // n_cells
+  const int32_t* items;      // the cells' items in turn
+
+  explicit CellsView(const int32_t* data)
+      : n_splats(data[0]), n_cells(data[1]), positions(data + 2), counts(data + 2 + data[0]),
+        items(data + 2 + data[0] + data[1]) {}
+};
+
+// sigma of splat s at the lanes' pixel centres (x = x_first + lane + 0.5, y fixed: dy = my - (y + 0.5)).
+template <typename scalar_t>
+inline Lanes<scalar_t> lane_sigma(const Record<scalar_t>& s, const Lanes<scalar_t>& pixel_x, scalar_t pixel_y,
+                                  Lanes<scalar_t>* dx, scalar_t* dy) {
+  *dx = s.mx - pixel_x;
+  *dy = s.my - pixel_y;
+  return scalar_t(0.5) * (s.a * *dx * *dx + s.c * *dy * *dy) + s.b * *dx * *dy;
 }
 
 template <typename scalar_t, int F>
-void forward_kernel(const scalar_t* means2d, const scalar_t* conics, const scalar_t* opacities,
-                    const scalar_t* features, const scalar_t* backgrounds, const int64_t* ids,
+void forward_kernel(const Record<scalar_t>* records, const scalar_t* backgrounds, const int64_t* ids,
                     const int64_t* offsets, const Params& p, int threads, scalar_t* out, scalar_t* alphas,
-                    scalar_t* t_final, int64_t* last) {
+                    scalar_t* t_final, int64_t* last, std::vector<std::vector<int32_t>>* tile_cells) {
+  typedef Lanes<scalar_t> V;
+  typedef LaneInts<scalar_t> I;
   const int64_t tiles_per_camera = p.tiles_x * p.tiles_y;
   const int64_t n_tiles = p.cameras * tiles_per_camera;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (int64_t tile = 0; tile < n_tiles; ++tile) {
-    const int64_t camera = tile / tiles_per_camera, within = tile % tiles_per_camera;
-    const int64_t x0 = (within % p.tiles_x) * p.tile_size, y0 = (within / p.tiles_x) * p.tile_size;
-    const int64_t x1 = std::min(x0 + p.tile_size, p.width), y1 = std::min(y0 + p.tile_size, p.height);
-    const int64_t tw = x1 - x0;
-    const int64_t begin = offsets[tile], end = offsets[tile + 1];
-    alignas(64) scalar_t T[kMaxPixels];
-    alignas(64) scalar_t acc[kPlanes * kMaxPixels];
-    alignas(64) int32_t stop[kMaxPixels];  // one past the last blended list position, relative to `begin`
-    alignas(64) int32_t done[kMaxPixels];
-    const int64_t n_pixels = tw * (y1 - y0);
-    std::fill(T, T + n_pixels, scalar_t(1));
-    std::fill(acc, acc + kPlanes * kMaxPixels, scalar_t(0));
-    std::fill(stop, stop + n_pixels, 0);
-    std::fill(done, done + n_pixels, 0);
-    int64_t remaining = n_pixels;
-    for (int64_t k = begin; k < end && remaining > 0; ++k) {
-      const int64_t g = ids[k];
-      const scalar_t* mean = means2d + 2 * g;
-      const scalar_t* conic = conics + 3 * g;
-      const scalar_t opacity = opacities[g];
-      Footprint fp;
-      scalar_t sigma_cut;
-      if (!footprint(mean, conic, opacity, p, x0, y0, x1, y1, &fp, &sigma_cut)) continue;
-      scalar_t feature4[kPlanes] = {0, 0, 0, 0};
-      for (int f = 0; f < F; ++f) feature4[f] = features[F * g + f];
-      int first = 0, last = 0;
-      if (tw == kRowWidth) covering_blocks(fp.x_lo, fp.x_hi, x0, &first, &last);
-      for (int64_t y = fp.y_lo; y < fp.y_hi; ++y) {
-        const scalar_t dy = mean[1] - (scalar_t(y) + scalar_t(0.5));
-        if (tw == kRowWidth) {  // the common case: a full tile row, no chord needed (see blend_row's W) ...
-          const int32_t position = static_cast<int32_t>(k - begin);
-          const int64_t r = (y - y0) * tw;
-          if (first == 0 && last == 1) {
-            remaining -= blend_row<kRowWidth>(mean, conic, opacity, feature4, dy, x0, kRowWidth, sigma_cut, p,
-                                              position, T + r, acc + r, stop + r, done + r);
-            continue;
+  const scalar_t alpha_max = p.alpha_max, alpha_min = p.alpha_min, t_min = p.t_min;
+  V lane;
+  for (int j = 0; j < kBlock; ++j) lane[j] = scalar_t(j);
+  tile_cells->resize(n_tiles);
+#pragma omp parallel num_threads(threads)
+  {
+    TileCells<scalar_t> cells;
+#pragma omp for schedule(dynamic, 1)
+    for (int64_t tile = 0; tile < n_tiles; ++tile) {
+      const int64_t camera = tile / tiles_per_camera, within = tile % tiles_per_camera;
+      const int64_t x0 = (within % p.tiles_x) * p.tile_size, y0 = (within / p.tiles_x) * p.tile_size;
+      const int64_t x1 = std::min(x0 + p.tile_size, p.width), y1 = std::min(y0 + p.tile_size, p.height);
+      const int64_t begin = offsets[tile];
+      cells.build(records, ids, begin, offsets[tile + 1], x0, y0, x1, y1);
+      cells.serialize(y1 - y0, &(*tile_cells)[tile]);
+      for (int64_t y = y0; y < y1; ++y) {
+        const scalar_t pixel_y = static_cast<scalar_t>(y) + scalar_t(0.5);
+        for (int block = 0; block < cells.blocks; ++block) {
+          const int64_t xb = x0 + block * kBlock;
+          const int cell = static_cast<int>(y - y0) * cells.blocks + block;
+          const V pixel_x = (static_cast<scalar_t>(xb) + lane) + scalar_t(0.5);
+          V T = splat_lanes<scalar_t>(1), acc0 = V{}, acc1 = V{}, acc2 = V{}, acc3 = V{};
+          I stop = I{};
+          I done = I{};  // lanes past the image's right edge start done: they never blend
+          for (int j = 0; j < kBlock; ++j) done[j] = xb + j < x1 ? 0 : -1;
+          const std::vector<int32_t>& items = cells.cell_items[cell];
+          for (size_t it = 0; it < items.size(); ++it) {
+            const Record<scalar_t>& s = *cells.splats[items[it]];
+            const int32_t position = cells.positions[items[it]];
+            V dx;
+            scalar_t dy;
+            const V sigma = lane_sigma(s, pixel_x, pixel_y, &dx, &dy);
+            V alpha = s.opacity * exp_nonpositive(-sigma);
+            alpha = alpha > alpha_max ? splat_lanes(alpha_max) : alpha;
+            const V next_t = T * (scalar_t(1) - alpha);
+            const I use = (done == 0) & (sigma >= scalar_t(0)) & (sigma <= s.sigma_cut) & (alpha >= alpha_min);
+            const I halt = use & (next_t < t_min);
+            const I add = use & ~halt;
+            const V w = add ? alpha * T : V{};
+            acc0 += w * s.feature[0];
+            acc1 += w * s.feature[1];
+            acc2 += w * s.feature[2];
+            acc3 += w * s.feature[3];
+            T = add ? next_t : T;
+            stop = add ? I{} + (position + 1) : stop;
+            done |= halt;
+            // every 8 entries: stop once all lanes are done (later entries would change nothing)
+            if ((it & 7) == 7 && all_lanes_set(done)) break;
           }
-          // ... or the one block of it that the ellipse's bounding box reaches
-          const int64_t i = r + first * kBlock;
-          remaining -= blend_row<kBlock>(mean, conic, opacity, feature4, dy, x0 + first * kBlock, kBlock,
-                                         sigma_cut, p, position, T + i, acc + i, stop + i, done + i);
-          continue;
+          const V planes[kPlanes] = {acc0, acc1, acc2, acc3};
+          for (int j = 0; j < kBlock && xb + j < x1; ++j) {
+            const int64_t pixel = (camera * p.height + y) * p.width + xb + j;
+            for (int f = 0; f < F; ++f) {
+              const scalar_t bg = backgrounds ? backgrounds[camera * F + f] : scalar_t(0);
+              out[pixel * F + f] = planes[f][j] + T[j] * bg;
+            }
+            t_final[pixel] = T[j];
+            alphas[pixel] = 1 - T[j];
+            last[pixel] = begin + stop[j];
+          }
         }
-        int64_t x_lo, x_hi;
-        fp.row(y, &x_lo, &x_hi);
-        if (x_lo >= x_hi) continue;
-        const int64_t i = (y - y0) * tw + (x_lo - x0);
-        remaining -= blend_row(mean, conic, opacity, feature4, dy, x_lo, static_cast<int>(x_hi - x_lo), sigma_cut,
-                               p, static_cast<int32_t>(k - begin), T + i, acc + i, stop + i, done + i);
-      }
-    }
-    for (int64_t y = y0; y < y1; ++y) {
-      for (int64_t x = x0; x < x1; ++x) {
-        const int64_t i = (y - y0) * tw + (x - x0);
-        const int64_t pixel = (camera * p.height + y) * p.width + x;
-        for (int f = 0; f < F; ++f) {
-          const scalar_t bg = backgrounds ? backgrounds[camera * F + f] : scalar_t(0);
-          out[pixel * F + f] = acc[f * kMaxPixels + i] + T[i] * bg;
-        }
-        t_final[pixel] = T[i];
-        alphas[pixel] = 1 - T[i];
-        last[pixel] = begin + stop[i];
       }
     }
   }
@@ -296,139 +411,112 @@ void forward_kernel(const scalar_t* means2d, const scalar_t* conics, const scala
 template <int F>
 constexpr int kSlot = 6 + F;
 
-constexpr int kTerms = 6 + kPlanes;  // per-pixel gradient terms: mean x, y; conic a, b, c; opacity; 4 planes
+constexpr int kTerms = 6 + kPlanes;  // per-lane gradient terms: mean x, y; conic a, b, c; opacity; 4 planes
 
-// The reverse pass of blend_row for one row segment: undoes the Gaussian's blend in each pixel it was blended
-// in (list position < stop) and updates the pixels' T and "behind" terms. Each pixel's gradient terms for the
-// Gaussian go to terms[t * kMaxPixels + j] (t < kTerms); they are summed once per Gaussian, after all its rows,
-// which keeps horizontal sums out of the (short) row loops.
-//
-// W > 0 fixes the segment at W pixels at compile time, as in blend_row: a lane outside the chord fails its own
-// sigma test, undoes nothing and writes zero terms.
-template <int W = 0, typename scalar_t>
-inline void unblend_row(const scalar_t* mean, const scalar_t* conic, scalar_t opacity, const scalar_t* feature4,
-                        scalar_t dy, int64_t x_lo, int n, scalar_t sigma_cut, const Params& p, int32_t position,
-                        scalar_t* __restrict T, scalar_t* __restrict behind, const scalar_t* __restrict g_out,
-                        const int32_t* __restrict stop, scalar_t* __restrict terms) {
-  const int count = W > 0 ? W : n;
-  const scalar_t a = conic[0], b = conic[1], c = conic[2], mx = mean[0];
-  const scalar_t alpha_max = p.alpha_max, alpha_min = p.alpha_min;
-  const scalar_t f0 = feature4[0], f1 = feature4[1], f2 = feature4[2], f3 = feature4[3];
-  const scalar_t x_first = static_cast<scalar_t>(x_lo);
-#pragma omp simd
-  for (int j = 0; j < count; ++j) {
-    const scalar_t dx = mx - ((x_first + scalar_t(j)) + scalar_t(0.5));
-    const scalar_t sigma = scalar_t(0.5) * (a * dx * dx + c * dy * dy) + b * dx * dy;
-    const scalar_t gauss = exp_nonpositive(-sigma);
-    const scalar_t raw = opacity * gauss;
-    const scalar_t alpha = raw > alpha_max ? alpha_max : raw;
-    const bool active = (position < stop[j]) & (sigma >= 0) & (sigma <= sigma_cut) & (alpha >= alpha_min);
-    const scalar_t inv_one_minus = 1 / (1 - alpha);  // one division for both uses (alpha <= alpha_max < 1)
-    const scalar_t t_front = T[j] * inv_one_minus;
-    const scalar_t w = active ? alpha * t_front : scalar_t(0);
-    const scalar_t o0 = g_out[j], o1 = g_out[kMaxPixels + j], o2 = g_out[2 * kMaxPixels + j],
-                   o3 = g_out[3 * kMaxPixels + j];
-    const scalar_t feature_dot = f0 * o0 + f1 * o1 + f2 * o2 + f3 * o3;
-    const scalar_t g_alpha = t_front * feature_dot - behind[j] * inv_one_minus;
-    behind[j] += w * feature_dot;
-    T[j] = active ? t_front : T[j];
-    const bool unclamped = active & (raw <= alpha_max);  // the clamp passes no gradient
-    const scalar_t g_sigma = unclamped ? -alpha * g_alpha : scalar_t(0);
-    terms[j] = (a * dx + b * dy) * g_sigma;
-    terms[kMaxPixels + j] = (c * dy + b * dx) * g_sigma;
-    terms[2 * kMaxPixels + j] = scalar_t(0.5) * dx * dx * g_sigma;
-    terms[3 * kMaxPixels + j] = dx * dy * g_sigma;
-    terms[4 * kMaxPixels + j] = scalar_t(0.5) * dy * dy * g_sigma;
-    terms[5 * kMaxPixels + j] = unclamped ? gauss * g_alpha : scalar_t(0);
-    terms[6 * kMaxPixels + j] = w * o0;
-    terms[7 * kMaxPixels + j] = w * o1;
-    terms[8 * kMaxPixels + j] = w * o2;
-    terms[9 * kMaxPixels + j] = w * o3;
-  }
-}
-
+// The standard reverse pass, cell by cell: each cell's list is walked back from its pixels' last blended entry,
+// T recovered by dividing out each alpha and the "behind" light accumulated; a splat's gradient terms are added
+// lane-wise into its own kTerms vectors (`sums`, memory per tile, no dependency between consecutive entries) and
+// summed over lanes once per splat, after all cells, into its intersection's slot.
 template <typename scalar_t, int F>
-void backward_kernel(const scalar_t* means2d, const scalar_t* conics, const scalar_t* opacities,
-                     const scalar_t* features, const scalar_t* backgrounds, const int64_t* ids,
-                     const int64_t* offsets, const scalar_t* t_final, const int64_t* last, const scalar_t* grad_out,
-                     const scalar_t* grad_alpha, const Params& p, int threads, scalar_t* slots) {
+void backward_kernel(const Record<scalar_t>* records, const int32_t* cells_data, const int64_t* cells_offsets,
+                     const scalar_t* backgrounds, const int64_t* ids, const int64_t* offsets, const scalar_t* t_final,
+                     const int64_t* last, const scalar_t* grad_out, const scalar_t* grad_alpha, const Params& p,
+                     int threads, scalar_t* slots) {
+  typedef Lanes<scalar_t> V;
+  typedef LaneInts<scalar_t> I;
   const int64_t tiles_per_camera = p.tiles_x * p.tiles_y;
   const int64_t n_tiles = p.cameras * tiles_per_camera;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (int64_t tile = 0; tile < n_tiles; ++tile) {
-    const int64_t camera = tile / tiles_per_camera, within = tile % tiles_per_camera;
-    const int64_t x0 = (within % p.tiles_x) * p.tile_size, y0 = (within / p.tiles_x) * p.tile_size;
-    const int64_t x1 = std::min(x0 + p.tile_size, p.width), y1 = std::min(y0 + p.tile_size, p.height);
-    const int64_t tw = x1 - x0;
-    const int64_t begin = offsets[tile];
-    // This tile owns slots [begin, offsets[tile + 1]); clearing them here keeps the work in parallel.
-    std::fill(slots + begin * kSlot<F>, slots + offsets[tile + 1] * kSlot<F>, scalar_t(0));
-    alignas(64) scalar_t T[kMaxPixels];       // transmittance in front of the Gaussian being undone
-    alignas(64) scalar_t behind[kMaxPixels];  // d(loss)-weighted light from everything behind it, background too
-    alignas(64) scalar_t g_out[kPlanes * kMaxPixels];
-    alignas(64) int32_t stop[kMaxPixels];
-    alignas(64) scalar_t terms[kTerms * kMaxPixels];
-    std::fill(g_out, g_out + kPlanes * kMaxPixels, scalar_t(0));
-    int64_t end = begin;
-    for (int64_t y = y0; y < y1; ++y) {
-      for (int64_t x = x0; x < x1; ++x) {
-        const int64_t i = (y - y0) * tw + (x - x0);
-        const int64_t pixel = (camera * p.height + y) * p.width + x;
-        T[i] = t_final[pixel];
-        stop[i] = static_cast<int32_t>(last[pixel] - begin);
-        end = std::max(end, last[pixel]);
-        scalar_t bg_dot = 0;
-        for (int f = 0; f < F; ++f) {
-          g_out[f * kMaxPixels + i] = grad_out[pixel * F + f];
-          if (backgrounds) bg_dot += backgrounds[camera * F + f] * grad_out[pixel * F + f];
-        }
-        // alpha = 1 - T_final: its gradient enters like a background of value -grad_alpha.
-        behind[i] = T[i] * (bg_dot - grad_alpha[pixel]);
-      }
-    }
-    for (int64_t k = end - 1; k >= begin; --k) {
-      const int64_t g = ids[k];
-      const scalar_t* mean = means2d + 2 * g;
-      const scalar_t* conic = conics + 3 * g;
-      const scalar_t opacity = opacities[g];
-      Footprint fp;
-      scalar_t sigma_cut;
-      if (!footprint(mean, conic, opacity, p, x0, y0, x1, y1, &fp, &sigma_cut)) continue;
-      scalar_t feature4[kPlanes] = {0, 0, 0, 0};
-      for (int f = 0; f < F; ++f) feature4[f] = features[F * g + f];
-      int count = 0;  // the Gaussian's pixels so far (distinct pixels of the tile, so at most kMaxPixels)
-      for (int64_t y = fp.y_lo; y < fp.y_hi; ++y) {
-        int64_t x_lo, x_hi;
-        fp.row(y, &x_lo, &x_hi);
-        if (x_lo >= x_hi) continue;
-        const scalar_t dy = mean[1] - (scalar_t(y) + scalar_t(0.5));
-        if (tw == kRowWidth) {
-          // the blocks of kBlock lanes that cover the row's chord, each one vector iteration; the chord itself
-          // (a few pixels) would run in the vector loop's scalar remainder
-          int first, last;
-          covering_blocks(x_lo, x_hi, x0, &first, &last);
-          for (int block = first; block <= last; ++block) {
-            const int64_t i = (y - y0) * tw + block * kBlock;
-            unblend_row<kBlock>(mean, conic, opacity, feature4, dy, x0 + block * kBlock, kBlock, sigma_cut, p,
-                                static_cast<int32_t>(k - begin), T + i, behind + i, g_out + i, stop + i,
-                                terms + count);
-            count += kBlock;
+  const scalar_t alpha_max = p.alpha_max, alpha_min = p.alpha_min;
+  V lane;
+  for (int j = 0; j < kBlock; ++j) lane[j] = scalar_t(j);
+#pragma omp parallel num_threads(threads)
+  {
+    std::vector<V> sums;
+#pragma omp for schedule(dynamic, 1)
+    for (int64_t tile = 0; tile < n_tiles; ++tile) {
+      const int64_t camera = tile / tiles_per_camera, within = tile % tiles_per_camera;
+      const int64_t x0 = (within % p.tiles_x) * p.tile_size, y0 = (within / p.tiles_x) * p.tile_size;
+      const int64_t x1 = std::min(x0 + p.tile_size, p.width), y1 = std::min(y0 + p.tile_size, p.height);
+      const int64_t begin = offsets[tile];
+      // This tile owns slots [begin, offsets[tile + 1]); clearing them here keeps the work in parallel.
+      std::fill(slots + begin * kSlot<F>, slots + offsets[tile + 1] * kSlot<F>, scalar_t(0));
+      // the forward pass's cells of this tile
+      const CellsView cells(cells_data + cells_offsets[tile]);
+      const int blocks = static_cast<int>((x1 - x0 + kBlock - 1) / kBlock);
+      sums.assign(static_cast<size_t>(cells.n_splats) * kTerms, V{});
+      const int32_t* items = cells.items;
+      for (int64_t y = y0; y < y1; ++y) {
+        const scalar_t pixel_y = static_cast<scalar_t>(y) + scalar_t(0.5);
+        for (int block = 0; block < blocks; ++block) {
+          const int64_t xb = x0 + block * kBlock;
+          const int cell = static_cast<int>(y - y0) * blocks + block;
+          const int32_t n_items = cells.counts[cell];
+          const int32_t* cell_items = items;
+          items += n_items;
+          if (n_items == 0) continue;
+          const V pixel_x = (static_cast<scalar_t>(xb) + lane) + scalar_t(0.5);
+          // the cell's pixels; lanes past the image's right edge stay inactive (stop 0) with zero gradients
+          V T{}, behind{}, o0{}, o1{}, o2{}, o3{};
+          I stop{};
+          int32_t max_stop = 0;
+          for (int j = 0; j < kBlock && xb + j < x1; ++j) {
+            const int64_t pixel = (camera * p.height + y) * p.width + xb + j;
+            T[j] = t_final[pixel];
+            stop[j] = static_cast<int32_t>(last[pixel] - begin);
+            max_stop = std::max<int32_t>(max_stop, static_cast<int32_t>(stop[j]));
+            scalar_t g[kPlanes] = {0, 0, 0, 0}, bg_dot = 0;
+            for (int f = 0; f < F; ++f) {
+              g[f] = grad_out[pixel * F + f];
+              if (backgrounds) bg_dot += backgrounds[camera * F + f] * g[f];
+            }
+            o0[j] = g[0], o1[j] = g[1], o2[j] = g[2], o3[j] = g[3];
+            // alpha = 1 - T_final: its gradient enters like a background of value -grad_alpha.
+            behind[j] = T[j] * (bg_dot - grad_alpha[pixel]);
           }
-          continue;
+          for (int32_t it = n_items; it-- > 0;) {
+            const int32_t index = cell_items[it];
+            const int32_t position = cells.positions[index];
+            if (position >= max_stop) continue;  // behind every pixel's last blended entry
+            const Record<scalar_t>& s = records[ids[begin + position]];
+            V dx;
+            scalar_t dy;
+            const V sigma = lane_sigma(s, pixel_x, pixel_y, &dx, &dy);
+            const V gauss = exp_nonpositive(-sigma);
+            const V raw = s.opacity * gauss;
+            const V alpha = raw > alpha_max ? splat_lanes(alpha_max) : raw;
+            const I active = (position < stop) & (sigma >= scalar_t(0)) & (sigma <= s.sigma_cut) &
+                             (alpha >= alpha_min);
+            const V inv_one_minus = scalar_t(1) / (scalar_t(1) - alpha);  // one division for both uses
+            const V t_front = T * inv_one_minus;
+            const V w = active ? alpha * t_front : V{};
+            const V feature_dot = s.feature[0] * o0 + s.feature[1] * o1 + s.feature[2] * o2 + s.feature[3] * o3;
+            const V g_alpha = t_front * feature_dot - behind * inv_one_minus;
+            behind += w * feature_dot;
+            T = active ? t_front : T;
+            const I unclamped = active & (raw <= alpha_max);  // the clamp passes no gradient
+            const V g_sigma = unclamped ? -alpha * g_alpha : V{};
+            V* sum = sums.data() + static_cast<size_t>(index) * kTerms;
+            sum[0] += (s.a * dx + s.b * dy) * g_sigma;
+            sum[1] += (s.c * dy + s.b * dx) * g_sigma;
+            sum[2] += scalar_t(0.5) * dx * dx * g_sigma;
+            sum[3] += dx * dy * g_sigma;
+            sum[4] += scalar_t(0.5) * dy * dy * g_sigma;
+            sum[5] += unclamped ? gauss * g_alpha : V{};
+            sum[6] += w * o0;
+            sum[7] += w * o1;
+            sum[8] += w * o2;
+            sum[9] += w * o3;
+          }
         }
-        const int64_t i = (y - y0) * tw + (x_lo - x0);
-        const int n = static_cast<int>(x_hi - x_lo);
-        unblend_row(mean, conic, opacity, feature4, dy, x_lo, n, sigma_cut, p, static_cast<int32_t>(k - begin),
-                    T + i, behind + i, g_out + i, stop + i, terms + count);
-        count += n;
       }
-      scalar_t* slot = slots + k * kSlot<F>;
-      for (int t = 0; t < kSlot<F>; ++t) {
-        const scalar_t* term = terms + t * kMaxPixels;
-        scalar_t sum = 0;
-#pragma omp simd reduction(+ : sum)
-        for (int j = 0; j < count; ++j) sum += term[j];
-        slot[t] = sum;
+      for (int32_t index = 0; index < cells.n_splats; ++index) {
+        scalar_t* slot = slots + (begin + cells.positions[index]) * kSlot<F>;
+        const V* sum = sums.data() + index * kTerms;
+        for (int t = 0; t < kSlot<F>; ++t) {
+          scalar_t total = 0;
+          for (int j = 0; j < kBlock; ++j) total += sum[t][j];
+          slot[t] = total;
+        }
       }
     }
   }
@@ -476,7 +564,35 @@ void check_inputs(const at::Tensor& means2d, const at::Tensor& conics, const at:
     default: TORCH_CHECK(false, "rasterize: 1 to 4 feature channels supported, got ", F_RUNTIME); \
   }
 
-std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> rasterize_forward(
+// The per-Gaussian records of a call, in a byte tensor (the autograd function keeps it for the backward pass).
+template <typename scalar_t>
+at::Tensor records_tensor(const at::Tensor& means2d, const at::Tensor& conics, const at::Tensor& opacities,
+                          const at::Tensor& features, const Params& p, int threads) {
+  const int64_t G = means2d.size(0);
+  auto bytes = at::empty({G * static_cast<int64_t>(sizeof(Record<scalar_t>))}, means2d.options().dtype(at::kByte));
+  records_of(means2d.data_ptr<scalar_t>(), conics.data_ptr<scalar_t>(), opacities.data_ptr<scalar_t>(),
+             features.data_ptr<scalar_t>(), static_cast<int>(features.size(1)), G, p, threads,
+             reinterpret_cast<Record<scalar_t>*>(bytes.data_ptr()));
+  return bytes;
+}
+
+// The tiles' serialized cells, concatenated -> (int32 data, int64 offsets per tile + 1).
+std::tuple<at::Tensor, at::Tensor> cells_tensors(const std::vector<std::vector<int32_t>>& tile_cells,
+                                                 const at::Tensor& ids) {
+  auto offsets = at::empty({static_cast<int64_t>(tile_cells.size()) + 1}, ids.options());
+  int64_t* o = offsets.data_ptr<int64_t>();
+  o[0] = 0;
+  for (size_t t = 0; t < tile_cells.size(); ++t) o[t + 1] = o[t] + static_cast<int64_t>(tile_cells[t].size());
+  auto data = at::empty({o[tile_cells.size()]}, ids.options().dtype(at::kInt));
+  int32_t* d = data.data_ptr<int32_t>();
+  for (size_t t = 0; t < tile_cells.size(); ++t) {
+    std::memcpy(d + o[t], tile_cells[t].data(), tile_cells[t].size() * sizeof(int32_t));
+  }
+  return {data, offsets};
+}
+
+// -> (image, alphas, t_final, last, records, cells, cell_offsets); the last three are for rasterize_backward.
+std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor, at::Tensor, at::Tensor, at::Tensor> rasterize_forward(
     const at::Tensor& means2d, const at::Tensor& conics, const at::Tensor& opacities, const at::Tensor& features,
     const c10::optional<at::Tensor>& backgrounds, const at::Tensor& ids, const at::Tensor& offsets,
     int64_t cameras, int64_t height, int64_t width, int64_t tile_size, double alpha_max, double alpha_min,
@@ -489,28 +605,26 @@ std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> rasterize_forward(
   auto t_final = at::empty({cameras, height, width}, means2d.options());
   auto last = at::empty({cameras, height, width}, ids.options());
   const int n_threads = static_cast<int>(std::max<int64_t>(1, threads));
+  std::vector<std::vector<int32_t>> tile_cells;
+  at::Tensor records;
+  auto run = [&](auto zero) {
+    using scalar_t = decltype(zero);
+    records = records_tensor<scalar_t>(means2d, conics, opacities, features, p, n_threads);
+    DY3DGS_DISPATCH_FEATURES(F_runtime, [&] {
+      forward_kernel<scalar_t, F>(reinterpret_cast<const Record<scalar_t>*>(records.data_ptr()),
+                                  backgrounds ? backgrounds->data_ptr<scalar_t>() : nullptr, ids.data_ptr<int64_t>(),
+                                  offsets.data_ptr<int64_t>(), p, n_threads, out.data_ptr<scalar_t>(),
+                                  alphas.data_ptr<scalar_t>(), t_final.data_ptr<scalar_t>(), last.data_ptr<int64_t>(),
+                                  &tile_cells);
+    });
+  };
   if (means2d.scalar_type() == at::kFloat) {
-    using scalar_t = float;
-    DY3DGS_DISPATCH_FEATURES(F_runtime, [&] {
-      forward_kernel<scalar_t, F>(means2d.data_ptr<scalar_t>(), conics.data_ptr<scalar_t>(),
-                                  opacities.data_ptr<scalar_t>(), features.data_ptr<scalar_t>(),
-                                  backgrounds ? backgrounds->data_ptr<scalar_t>() : nullptr,
-                                  ids.data_ptr<int64_t>(), offsets.data_ptr<int64_t>(), p, n_threads,
-                                  out.data_ptr<scalar_t>(), alphas.data_ptr<scalar_t>(), t_final.data_ptr<scalar_t>(),
-                                  last.data_ptr<int64_t>());
-    });
+    run(0.0f);
   } else {
-    using scalar_t = double;
-    DY3DGS_DISPATCH_FEATURES(F_runtime, [&] {
-      forward_kernel<scalar_t, F>(means2d.data_ptr<scalar_t>(), conics.data_ptr<scalar_t>(),
-                                  opacities.data_ptr<scalar_t>(), features.data_ptr<scalar_t>(),
-                                  backgrounds ? backgrounds->data_ptr<scalar_t>() : nullptr,
-                                  ids.data_ptr<int64_t>(), offsets.data_ptr<int64_t>(), p, n_threads,
-                                  out.data_ptr<scalar_t>(), alphas.data_ptr<scalar_t>(), t_final.data_ptr<scalar_t>(),
-                                  last.data_ptr<int64_t>());
-    });
+    run(0.0);
   }
-  return {out, alphas, t_final, last};
+  auto [cells, cell_offsets] = cells_tensors(tile_cells, ids);
+  return {out, alphas, t_final, last, records, cells, cell_offsets};
 }
 
 template <typename scalar_t, int F>
@@ -526,60 +640,54 @@ void sum_slots(const scalar_t* slots, const int64_t* ids, int64_t M, scalar_t* g
   }
 }
 
-template <typename scalar_t>
-void backward_typed(const at::Tensor& means2d, const at::Tensor& conics, const at::Tensor& opacities,
-                    const at::Tensor& features, const c10::optional<at::Tensor>& backgrounds, const at::Tensor& ids,
-                    const at::Tensor& offsets, const at::Tensor& t_final, const at::Tensor& last,
-                    const at::Tensor& grad_out, const at::Tensor& grad_alpha, const Params& p, int n_threads,
-                    at::Tensor& slots, at::Tensor& g_means, at::Tensor& g_conics, at::Tensor& g_opacities,
-                    at::Tensor& g_features) {
-  const int64_t M = ids.numel();
-  DY3DGS_DISPATCH_FEATURES(features.size(1), [&] {
-    backward_kernel<scalar_t, F>(
-        means2d.data_ptr<scalar_t>(), conics.data_ptr<scalar_t>(), opacities.data_ptr<scalar_t>(),
-        features.data_ptr<scalar_t>(), backgrounds ? backgrounds->data_ptr<scalar_t>() : nullptr,
-        ids.data_ptr<int64_t>(), offsets.data_ptr<int64_t>(), t_final.data_ptr<scalar_t>(),
-        last.data_ptr<int64_t>(), grad_out.data_ptr<scalar_t>(), grad_alpha.data_ptr<scalar_t>(), p, n_threads,
-        slots.data_ptr<scalar_t>());
-    sum_slots<scalar_t, F>(slots.data_ptr<scalar_t>(), ids.data_ptr<int64_t>(), M, g_means.data_ptr<scalar_t>(),
-                           g_conics.data_ptr<scalar_t>(), g_opacities.data_ptr<scalar_t>(),
-                           g_features.data_ptr<scalar_t>());
-  });
-}
-
 std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> rasterize_backward(
     const at::Tensor& means2d, const at::Tensor& conics, const at::Tensor& opacities, const at::Tensor& features,
     const c10::optional<at::Tensor>& backgrounds, const at::Tensor& ids, const at::Tensor& offsets,
-    const at::Tensor& t_final, const at::Tensor& last, const at::Tensor& grad_out, const at::Tensor& grad_alpha,
-    int64_t cameras, int64_t height, int64_t width, int64_t tile_size, double alpha_max, double alpha_min,
-    double t_min, int64_t threads) {
+    const at::Tensor& t_final, const at::Tensor& last, const at::Tensor& records, const at::Tensor& cells,
+    const at::Tensor& cell_offsets, const at::Tensor& grad_out, const at::Tensor& grad_alpha, int64_t cameras,
+    int64_t height, int64_t width, int64_t tile_size, double alpha_max, double alpha_min, double t_min,
+    int64_t threads) {
   const Params p = make_params(cameras, height, width, tile_size, alpha_max, alpha_min, t_min);
   check_inputs(means2d, conics, opacities, features, backgrounds, ids, offsets, p);
   TORCH_CHECK(grad_out.is_contiguous() && grad_alpha.is_contiguous() && t_final.is_contiguous() &&
                   last.is_contiguous() && grad_out.scalar_type() == means2d.scalar_type() &&
                   grad_alpha.scalar_type() == means2d.scalar_type(),
               "rasterize_backward: gradients must be contiguous and of the inputs' dtype");
+  const size_t record_size = means2d.scalar_type() == at::kFloat ? sizeof(Record<float>) : sizeof(Record<double>);
+  TORCH_CHECK(records.scalar_type() == at::kByte && records.is_contiguous() &&
+                  records.numel() == static_cast<int64_t>(means2d.size(0) * record_size) &&
+                  cells.scalar_type() == at::kInt && cells.is_contiguous() && cell_offsets.is_contiguous() &&
+                  cell_offsets.scalar_type() == at::kLong && cell_offsets.numel() == offsets.numel(),
+              "rasterize_backward: records, cells and cell_offsets must be rasterize_forward's for these inputs");
   const int64_t F_runtime = features.size(1);
   const int64_t M = ids.numel();
   // Plain serial fills: at::zeros would start a parallel region per tensor, which costs far more than the fill
   // itself on a busy machine.
   auto g_means = at::empty_like(means2d), g_conics = at::empty_like(conics);
   auto g_opacities = at::empty_like(opacities), g_features = at::empty_like(features);
-  for (at::Tensor* t : {&g_means, &g_conics, &g_opacities, &g_features}) {
-    if (means2d.scalar_type() == at::kFloat) {
-      std::fill(t->data_ptr<float>(), t->data_ptr<float>() + t->numel(), 0.0f);
-    } else {
-      std::fill(t->data_ptr<double>(), t->data_ptr<double>() + t->numel(), 0.0);
-    }
-  }
   auto slots = at::empty({M, 6 + F_runtime}, means2d.options());
   const int n_threads = static_cast<int>(std::max<int64_t>(1, threads));
+  auto run = [&](auto zero) {
+    using scalar_t = decltype(zero);
+    for (at::Tensor* t : {&g_means, &g_conics, &g_opacities, &g_features}) {
+      std::fill(t->data_ptr<scalar_t>(), t->data_ptr<scalar_t>() + t->numel(), scalar_t(0));
+    }
+    DY3DGS_DISPATCH_FEATURES(F_runtime, [&] {
+      backward_kernel<scalar_t, F>(
+          reinterpret_cast<const Record<scalar_t>*>(records.data_ptr()), cells.data_ptr<int32_t>(),
+          cell_offsets.data_ptr<int64_t>(), backgrounds ? backgrounds->data_ptr<scalar_t>() : nullptr,
+          ids.data_ptr<int64_t>(), offsets.data_ptr<int64_t>(), t_final.data_ptr<scalar_t>(),
+          last.data_ptr<int64_t>(), grad_out.data_ptr<scalar_t>(), grad_alpha.data_ptr<scalar_t>(), p, n_threads,
+          slots.data_ptr<scalar_t>());
+      sum_slots<scalar_t, F>(slots.data_ptr<scalar_t>(), ids.data_ptr<int64_t>(), M, g_means.data_ptr<scalar_t>(),
+                             g_conics.data_ptr<scalar_t>(), g_opacities.data_ptr<scalar_t>(),
+                             g_features.data_ptr<scalar_t>());
+    });
+  };
   if (means2d.scalar_type() == at::kFloat) {
-    backward_typed<float>(means2d, conics, opacities, features, backgrounds, ids, offsets, t_final, last, grad_out,
-                          grad_alpha, p, n_threads, slots, g_means, g_conics, g_opacities, g_features);
+    run(0.0f);
   } else {
-    backward_typed<double>(means2d, conics, opacities, features, backgrounds, ids, offsets, t_final, last, grad_out,
-                           grad_alpha, p, n_threads, slots, g_means, g_conics, g_opacities, g_features);
+    run(0.0);
   }
   return {g_means, g_conics, g_opacities, g_features};
 }
@@ -990,11 +1098,13 @@ TORCH_LIBRARY(dy3dgs, m) {
   m.def(
       "rasterize_forward(Tensor means2d, Tensor conics, Tensor opacities, Tensor features, Tensor? backgrounds, "
       "Tensor gaussian_ids, Tensor tile_offsets, int cameras, int height, int width, int tile_size, "
-      "float alpha_max, float alpha_min, float t_min, int threads) -> (Tensor, Tensor, Tensor, Tensor)");
+      "float alpha_max, float alpha_min, float t_min, int threads) -> (Tensor, Tensor, Tensor, Tensor, Tensor, Tensor, "
+      "Tensor)");
   m.def(
       "rasterize_backward(Tensor means2d, Tensor conics, Tensor opacities, Tensor features, Tensor? backgrounds, "
-      "Tensor gaussian_ids, Tensor tile_offsets, Tensor t_final, Tensor last, Tensor grad_out, Tensor grad_alpha, "
-      "int cameras, int height, int width, int tile_size, float alpha_max, float alpha_min, float t_min, "
+      "Tensor gaussian_ids, Tensor tile_offsets, Tensor t_final, Tensor last, Tensor records, Tensor cells, "
+      "Tensor cell_offsets, Tensor grad_out, Tensor grad_alpha, int cameras, int height, int width, int tile_size, "
+      "float alpha_max, float alpha_min, float t_min, "
       "int threads) -> (Tensor, Tensor, Tensor, Tensor)");
 }
 
