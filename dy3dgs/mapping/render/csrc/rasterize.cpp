@@ -95,11 +95,6 @@ inline V load_lanes(const void* from) {
   return v;
 }
 
-template <typename V>
-inline void store_lanes(void* to, const V& v) {
-  std::memcpy(to, &v, sizeof(v));
-}
-
 template <typename scalar_t>
 inline Lanes<scalar_t> splat_lanes(scalar_t v) {
   return Lanes<scalar_t>{} + v;
@@ -324,6 +319,25 @@ struct CellsView {
         items(data + 2 + data[0] + data[1]) {}
 };
 
+// Tile `tile` of a call (tiles numbered camera by camera, row-major): its camera and pixel box [x0, x1) x [y0, y1).
+struct TileBox {
+  int64_t camera, x0, y0, x1, y1;
+};
+inline TileBox tile_box(int64_t tile, const Params& p) {
+  const int64_t tiles_per_camera = p.tiles_x * p.tiles_y;
+  const int64_t camera = tile / tiles_per_camera, within = tile % tiles_per_camera;
+  const int64_t x0 = (within % p.tiles_x) * p.tile_size, y0 = (within / p.tiles_x) * p.tile_size;
+  return {camera, x0, y0, std::min(x0 + p.tile_size, p.width), std::min(y0 + p.tile_size, p.height)};
+}
+
+// 0, 1, ..., kBlock - 1: each lane's column within its cell.
+template <typename scalar_t>
+inline Lanes<scalar_t> lane_indices() {
+  Lanes<scalar_t> lane;
+  for (int j = 0; j < kBlock; ++j) lane[j] = scalar_t(j);
+  return lane;
+}
+
 // sigma of splat s at the lanes' pixel centres (x = x_first + lane + 0.5, y fixed: dy = my - (y + 0.5)).
 template <typename scalar_t>
 inline Lanes<scalar_t> lane_sigma(const Record<scalar_t>& s, const Lanes<scalar_t>& pixel_x, scalar_t pixel_y,
@@ -339,20 +353,16 @@ void forward_kernel(const Record<scalar_t>* records, const scalar_t* backgrounds
                     scalar_t* t_final, int64_t* last, std::vector<std::vector<int32_t>>* tile_cells) {
   typedef Lanes<scalar_t> V;
   typedef LaneInts<scalar_t> I;
-  const int64_t tiles_per_camera = p.tiles_x * p.tiles_y;
-  const int64_t n_tiles = p.cameras * tiles_per_camera;
+  const int64_t n_tiles = p.cameras * p.tiles_x * p.tiles_y;
   const scalar_t alpha_max = p.alpha_max, alpha_min = p.alpha_min, t_min = p.t_min;
-  V lane;
-  for (int j = 0; j < kBlock; ++j) lane[j] = scalar_t(j);
+  const V lane = lane_indices<scalar_t>();
   tile_cells->resize(n_tiles);
 #pragma omp parallel num_threads(threads)
   {
     TileCells<scalar_t> cells;
 #pragma omp for schedule(dynamic, 1)
     for (int64_t tile = 0; tile < n_tiles; ++tile) {
-      const int64_t camera = tile / tiles_per_camera, within = tile % tiles_per_camera;
-      const int64_t x0 = (within % p.tiles_x) * p.tile_size, y0 = (within / p.tiles_x) * p.tile_size;
-      const int64_t x1 = std::min(x0 + p.tile_size, p.width), y1 = std::min(y0 + p.tile_size, p.height);
+      const auto [camera, x0, y0, x1, y1] = tile_box(tile, p);
       const int64_t begin = offsets[tile];
       cells.build(records, ids, begin, offsets[tile + 1], x0, y0, x1, y1);
       cells.serialize(y1 - y0, &(*tile_cells)[tile]);
@@ -424,19 +434,15 @@ void backward_kernel(const Record<scalar_t>* records, const int32_t* cells_data,
                      int threads, scalar_t* slots) {
   typedef Lanes<scalar_t> V;
   typedef LaneInts<scalar_t> I;
-  const int64_t tiles_per_camera = p.tiles_x * p.tiles_y;
-  const int64_t n_tiles = p.cameras * tiles_per_camera;
+  const int64_t n_tiles = p.cameras * p.tiles_x * p.tiles_y;
   const scalar_t alpha_max = p.alpha_max, alpha_min = p.alpha_min;
-  V lane;
-  for (int j = 0; j < kBlock; ++j) lane[j] = scalar_t(j);
+  const V lane = lane_indices<scalar_t>();
 #pragma omp parallel num_threads(threads)
   {
     std::vector<V> sums;
 #pragma omp for schedule(dynamic, 1)
     for (int64_t tile = 0; tile < n_tiles; ++tile) {
-      const int64_t camera = tile / tiles_per_camera, within = tile % tiles_per_camera;
-      const int64_t x0 = (within % p.tiles_x) * p.tile_size, y0 = (within / p.tiles_x) * p.tile_size;
-      const int64_t x1 = std::min(x0 + p.tile_size, p.width), y1 = std::min(y0 + p.tile_size, p.height);
+      const auto [camera, x0, y0, x1, y1] = tile_box(tile, p);
       const int64_t begin = offsets[tile];
       // This tile owns slots [begin, offsets[tile + 1]); clearing them here keeps the work in parallel.
       std::fill(slots + begin * kSlot<F>, slots + offsets[tile + 1] * kSlot<F>, scalar_t(0));
