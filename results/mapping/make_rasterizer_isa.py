@@ -15,7 +15,8 @@ benchmarks/bench_rasterizer.py's (`fwd_bwd_step`), on two cameras.
 Run from the repository root:  python results/mapping/make_rasterizer_isa.py [--pairs 3]
   -> results/mapping/rasterizer_isa.json
 or:  python results/mapping/make_rasterizer_isa.py --against f1946bd --out results/mapping/rasterizer_rows.json
-or:  python results/mapping/make_rasterizer_isa.py --against 3f225d7 --scene map --out results/mapping/rasterizer_cells.json
+or:  python results/mapping/make_rasterizer_isa.py --against 3f225d7 --scene map --pairs 8 --steps 10 \
+       --out results/mapping/rasterizer_cells.json
 """
 
 from __future__ import annotations

@@ -42,8 +42,8 @@ CFLAGS = ["-O3", "-fopenmp", "-fno-trapping-math", "-Wno-psabi"]
 def isa_flags() -> tuple[str, list[str]]:
     """(extension-name suffix, compiler flags) for the vector instructions this CPU has, as torch detects them.
 
-    On AVX2 CPUs the blending loops run 8 floats wide instead of SSE2's 4: about 2x faster forward + backward
-    (benchmarks/bench_rasterizer.py, results/mapping/rasterizer_isa.json), with bit-identical results because
+    On AVX2 CPUs the blending loops run 8 floats wide instead of SSE2's 4: about 3x faster forward + backward
+    (benchmarks/bench_rasterizer.py's scene, results/mapping/rasterizer_isa.json), with bit-identical results because
     -ffp-contract=off keeps the compiler from fusing multiply-adds (FMA would round differently). The suffix puts
     the AVX2 build in its own cache folder, so a cache shared with an older CPU never loads it there.
     DY3DGS_RASTER_ISA=baseline forces the portable build."""
