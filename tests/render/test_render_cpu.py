@@ -57,6 +57,24 @@ def test_full_pipeline_agrees_with_torch_in_float64(compiled):
         assert_relative(ours[2][name], oracle[2][name], 1e-9, name)
 
 
+@pytest.mark.parametrize("tile_size", [8, 12, 32])
+def test_other_tile_sizes_agree_with_torch_in_float64(tile_size):
+    """The kernel blends a tile in cells of 8 pixels of a row: tiles of one cell per row, of a part-filled second
+    cell (12 px), and of four cells (32, the largest) give the torch oracle's images and gradients too."""
+    if cpu_renderer.load_kernel() is None:
+        pytest.skip("the C++ rasterizer could not be built here")
+    scene = random_scene(300, 53, 41, cameras=2, seed=21, dtype=torch.float64)
+    ours_renderer, oracle_renderer = CpuRenderer(), TorchRenderer()
+    ours_renderer.tile_size = oracle_renderer.tile_size = tile_size
+    ours = forward_backward(ours_renderer, scene)
+    oracle = forward_backward(oracle_renderer, scene)
+    assert ours[3]["tile_size"] == tile_size
+    torch.testing.assert_close(ours[0], oracle[0], atol=1e-10, rtol=0)
+    torch.testing.assert_close(ours[1], oracle[1], atol=1e-10, rtol=0)
+    for name in ours[2]:
+        assert_relative(ours[2][name], oracle[2][name], 1e-9, name)
+
+
 def test_blending_agrees_with_torch_in_float32(compiled):
     """Same projection and tile lists for both: forward to 1e-5, gradients to 1e-4 relative."""
     width, height = 128, 96
