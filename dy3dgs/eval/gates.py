@@ -111,16 +111,24 @@ def measure(runner: GateRunner, synthetic: dict) -> list[Verdict]:
 def write_measured(verdicts: list[Verdict], path: Path = THRESHOLDS, note: str | None = None) -> None:
     """Replace the `measured:` line of each gate (in the file's order: gates, then ratios) with the new figures;
     the rest of the file, comments included, is kept."""
-    text = Path(path).read_text()
-    lines = text.splitlines(keepends=True)
-    slots = [i for i, line in enumerate(lines) if re.match(r"^\s+measured:", line)]
+    rewrite_measured_lines(path, "measured", verdicts, 4, note or f"{date.today().isoformat()}, python -m "
+                           "dy3dgs.eval.gates")
+
+
+def rewrite_measured_lines(path: Path, key: str, verdicts, digits: int, note: str) -> None:
+    """Replace the `<key>:` lines of `path`, one per verdict in the file's order, with `{seeds: [...], median: ...,
+    note: '...'}` at `digits` decimals (verdicts: anything with `values` and `median`); the rest of the file,
+    comments included, is kept. The synthetic gates (`measured`) and the mapping gates (map_gates, `measured_db`)
+    both record their figures through this."""
+    lines = Path(path).read_text().splitlines(keepends=True)
+    slots = [i for i, line in enumerate(lines) if re.match(rf"^\s+{key}:", line)]
     if len(slots) != len(verdicts):
-        raise SystemExit(f"{path}: {len(slots)} `measured:` lines for {len(verdicts)} gates; give each gate one")
-    note = note or f"{date.today().isoformat()}, python -m dy3dgs.eval.gates"
+        raise SystemExit(f"{path}: {len(slots)} `{key}:` lines for {len(verdicts)} gates; give each gate one")
+    note = note.replace("'", "''")  # a quote inside YAML's single-quoted scalar is written twice
     for i, verdict in zip(slots, verdicts):
         indent = lines[i][: len(lines[i]) - len(lines[i].lstrip())]
-        figures = ", ".join(f"{v:.4f}" for v in verdict.values)
-        lines[i] = f"{indent}measured: {{seeds: [{figures}], median: {verdict.median:.4f}, note: '{note}'}}\n"
+        figures = ", ".join(f"{v:.{digits}f}" for v in verdict.values)
+        lines[i] = f"{indent}{key}: {{seeds: [{figures}], median: {verdict.median:.{digits}f}, note: '{note}'}}\n"
     Path(path).write_text("".join(lines))
 
 

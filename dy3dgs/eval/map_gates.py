@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import sys
 from dataclasses import dataclass
 from datetime import date
@@ -33,8 +32,7 @@ import numpy as np
 import yaml
 from omegaconf import OmegaConf
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
-THRESHOLDS = CONF / "thresholds.yaml"
+from dy3dgs.eval.gates import CONF, THRESHOLDS, rewrite_measured_lines
 
 
 def load(path: Path = THRESHOLDS) -> dict:
@@ -171,17 +169,8 @@ def measure(runner: MapGateRunner, section: dict) -> list[Verdict]:
 def write_measured(verdicts: list[Verdict], path: Path = THRESHOLDS, note: str | None = None) -> None:
     """Replace the `measured_db:` line of each mapping gate (in the file's order) with the new figures; the rest
     of the file, comments included, is kept."""
-    lines = Path(path).read_text().splitlines(keepends=True)
-    slots = [i for i, line in enumerate(lines) if re.match(r"^\s+measured_db:", line)]
-    if len(slots) != len(verdicts):
-        raise SystemExit(f"{path}: {len(slots)} `measured_db:` lines for {len(verdicts)} mapping gates; give each "
-                         f"gate one")
-    note = (note or f"{date.today().isoformat()}, python -m dy3dgs.eval.map_gates").replace("'", "''")
-    for i, verdict in zip(slots, verdicts):
-        indent = lines[i][: len(lines[i]) - len(lines[i].lstrip())]
-        figures = ", ".join(f"{v:.2f}" for v in verdict.values)
-        lines[i] = f"{indent}measured_db: {{seeds: [{figures}], median: {verdict.median:.2f}, note: '{note}'}}\n"
-    Path(path).write_text("".join(lines))
+    rewrite_measured_lines(path, "measured_db", verdicts, 2, note or f"{date.today().isoformat()}, python -m "
+                           "dy3dgs.eval.map_gates")
 
 
 def main(argv: list[str] | None = None) -> int:
